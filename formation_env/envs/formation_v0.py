@@ -56,7 +56,7 @@ from formation_env.world.channel import BroadcastChannel, Message
 from formation_env.world.courses import PathFollower, arena_for
 from formation_env.world.faults import FaultState
 from formation_env.world.physics import World
-from formation_env.world.sensing import Readings, clip_pan, sense
+from formation_env.world.sensing import Readings, clip_pan, sense_unchecked
 
 __all__ = ["FormationEnv"]
 
@@ -295,7 +295,7 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         if self._has_faults:
             stuck = self._faults.stuck_pan()
             self._pans = np.where(np.isnan(stuck), self._pans, stuck)
-        self._world.step(forward, turn)
+        self._world.advance(forward, turn)
         self._pos, self._head = self._world.positions, self._world.headings
         self._step += 1
         readings = self._sense()
@@ -435,17 +435,19 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         raise AssertionError("unreachable: some action was invalid")  # pragma: no cover
 
     def _sense(self) -> Readings:
-        return sense(
+        geometry = self._graph.geometry
+        return sense_unchecked(
             self._pos,
             self._head,
             self._pans,
-            self._graph.geometry,
+            geometry,
             self._graph.targets,
             self.options.segments,
             self._faults.working(self._graph.sensors) if self._has_faults else self._all_working,
             self._visibility,
             self.options.detection,
             self._rng_sense,
+            geometry.body_radius,
         )
 
     def _update_losses(self, readings: Readings) -> None:

@@ -169,9 +169,8 @@ class World:
         self._steps = 0
         self._build(p, h, r, dynamics, obstacles, box)
         self._setup_batch()
-        self._positions = p.copy()
-        self._angles = h.copy()
         self._headings: FloatArray | None = None
+        self._read()
 
     def _build(
         self,
@@ -258,12 +257,12 @@ class World:
         self._set_drive_vy = self._set_buf[n : 2 * n, v + 1]
         self._set = _BATCH.Buffer()
         self._set.set_float_buf(self._set_buf)
-        self._pre_fields = fields.ANGLE | vel
-        layout = _BATCH.get_body_layout(self._pre_fields)
-        self._pre_angle, self._pre_v = layout[fields.ANGLE][0], layout[vel][0]
-        self._get_fields = fields.ANGLE | pos
+        # One layout serves every read: the heading and velocity before a substep
+        # and the position and heading after it.
+        self._get_fields = fields.ANGLE | pos | vel
         layout = _BATCH.get_body_layout(self._get_fields)
         self._get_angle, self._get_pos = layout[fields.ANGLE][0], layout[pos][0]
+        self._get_v = layout[vel][0]
         self._get = _BATCH.Buffer()
         self._batch = _BATCH
 
@@ -282,9 +281,7 @@ class World:
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickle the space and state; the batch buffers are rebuilt on load."""
-        state = {
-            k: v for k, v in self.__dict__.items() if not k.startswith(("_set", "_get", "_pre"))
-        }
+        state = {k: v for k, v in self.__dict__.items() if not k.startswith(("_set", "_get"))}
         state["_batch"] = None
         return state
 
@@ -304,6 +301,7 @@ class World:
         """Read positions and angles of every robot back from the space."""
         if self._batch is not None:
             data = self._fetch(self._get_fields)
+            self._rows_after = data.copy()
             self._positions = data[:, self._get_pos : self._get_pos + 2].copy()
             self._angles = data[:, self._get_angle].copy()
         else:
@@ -341,8 +339,16 @@ class World:
             ScenarioError: A command has the wrong shape or is not finite
                 (field ``forward`` or ``turn``).
         """
-        f = self._command("forward", forward)
-        w = self._command("turn", turn)
+        self.advance(self._command("forward", forward), self._command("turn", turn))
+
+    def advance(self, forward: FloatArray, turn: FloatArray) -> None:
+        """:meth:`step` without argument checks, for callers that built the commands.
+
+        Args:
+            forward: ``(N,)`` finite float64 forward speeds, m/s.
+            turn: ``(N,)`` finite float64 turn rates, rad/s.
+        """
+        f, w = forward, turn
         # Speeds stay within their limits, so clipping to the limits and then to
         # the acceleration window is clipping to the window's part within them.
         speeds, turns = self._speeds, self._turns
@@ -358,9 +364,13 @@ class World:
         space, h, batch = self._space, self._h, self._batch
         if batch is not None:
             self._set_robot_w[:] = w
-            pv, pa = self._pre_v, self._pre_angle
-            for _ in range(self._substeps):
-                data = self._fetch(self._pre_fields)
+            pv, pa = self._get_v, self._get_angle
+            # Nothing touches the space between steps without reading it back
+            # (see :meth:`_read`), so the first substep starts from the last read.
+            data = self._rows_after
+            for k in range(self._substeps):
+                if k:
+                    data = self._fetch(self._get_fields)
                 self._set_robot_v[:] = data[:, pv : pv + 2]
                 aim = data[:, pa] + lead
                 np.multiply(f, np.cos(aim), out=self._set_drive_vx)

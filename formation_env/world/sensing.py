@@ -56,6 +56,7 @@ __all__ = [
     "line_of_sight",
     "marker_visibility",
     "sense",
+    "sense_unchecked",
     "wrap_angle",
 ]
 
@@ -308,7 +309,33 @@ def sense(
     body = geometry.body_radius if radii is None else _vector(radii, n, "radii")
     index = _check_targets(targets, n)
     walls = _check_segments(segments)
+    return sense_unchecked(
+        points, heading, pan, geometry, index, walls, works, marker, model, rng, body
+    )
 
+
+def sense_unchecked(
+    positions: FloatArray,
+    headings: FloatArray,
+    pans: FloatArray,
+    geometry: SensorGeometry,
+    targets: IntArray,
+    segments: FloatArray,
+    working: BoolArray,
+    visibility: FloatArray,
+    model: DetectionModel,
+    rng: np.random.Generator,
+    radii: FloatArray,
+) -> Readings:
+    """:func:`sense` without argument checks, for callers whose arrays are known good.
+
+    The arguments are those of :func:`sense` as float64 (``targets``: intp,
+    ``working``: bool) arrays of the right shapes; ``radii`` is required. The
+    environment calls this every step with arrays it built itself.
+    """
+    index, heading, pan, body, marker = targets, headings, pans, radii, visibility
+    points = positions
+    n = points.shape[0]
     # Index -1 (no target) picks the last robot; every such row is masked by ``has``.
     has = index >= 0
     z = _complex(points)
@@ -318,22 +345,21 @@ def sense(
     axis = wrap_angle(true_bearing - pan)
     in_view = has & (axis >= geometry.fov_min) & (axis <= geometry.fov_max)
     in_range = has & (true_distance >= geometry.range_min) & (true_distance <= geometry.range_max)
-    clear = _clear(z, v, body, index, has, walls)
-    visible = in_range & in_view & clear & works
+    clear = _clear(z, v, body, index, has, segments)
+    visible = in_range & in_view & clear & working
     excess = np.maximum(true_distance - model.knee, 0.0)
     probability = (model.base_probability * marker[index]) * np.exp(excess * (-1.0 / model.falloff))
-    probability[~visible] = 0.0
+    probability *= visible
 
     draws = rng.random(n)
     noise = rng.standard_normal(2 * n)
     detected = visible & (draws < probability)
-    missed = ~detected
-    distance = true_distance * (1.0 + model.distance_noise * noise[:n])
-    distance[missed] = np.nan
+    distance = np.where(detected, true_distance * (1.0 + model.distance_noise * noise[:n]), np.nan)
     bearing = wrap_angle(true_bearing + model.bearing_noise * noise[n:])
-    bearing[missed] = np.nan
-    true_distance[~has] = np.nan
-    true_bearing[~has] = np.nan
+    bearing[~detected] = np.nan
+    if not has.all():
+        true_distance[~has] = np.nan
+        true_bearing[~has] = np.nan
     return Readings(
         in_range=in_range,
         in_view=in_view,
