@@ -30,6 +30,7 @@ from formation_env.graphs import (
     social_control_graph,
 )
 from formation_env.presets import preset, preset_names
+from formation_env.registration import register_envs
 from formation_env.scenario import (
     AttributeWeights,
     CostEntry,
@@ -43,6 +44,8 @@ from formation_env.scenario import (
 from formation_env.scenario_io import load_scenario, save_scenario, scenario_from_dict
 
 __version__ = "0.1.0"
+
+register_envs()
 
 _ENVS = ("env", "parallel_env", "raw_env")
 
