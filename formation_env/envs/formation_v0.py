@@ -127,6 +127,7 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self._built = False
         self._has_faults = bool(opts.faults) or opts.random_faults is not None
         self._all_working = np.ones(n, dtype=bool)
+        self._leader_paused = False
         self._graph = ControlState(self.monitoring_multigraph, self._start)
         self._graph.adopt(self._initial_graph)  # the control-graph API works before reset()
 
@@ -191,6 +192,22 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             if u is not None and k is not None:
                 self.set_target(names[v], names[u], k)
 
+    @property
+    def leader_paused(self) -> bool:
+        """Whether the leader's path follower is held (the leader stands still)."""
+        return self._leader_paused
+
+    def pause_leader(self, paused: bool = True) -> None:
+        """Hold the leader where it is (``True``) or let it drive on along the course.
+
+        For protocols in which the whole team stops and waits (thesis Algorithm 7);
+        a new leader inherits the hold. Ignored with ``leader_agent=True``, where
+        the leader's actions drive it. Reset clears it.
+        """
+        if not isinstance(paused, bool):
+            raise ScenarioError("paused", f"expected True or False, got {paused!r}")
+        self._leader_paused = paused
+
     # ------------------------------------------------------------- messaging
     def broadcast(self, agent: str, payload: Any) -> None:
         """Send ``payload`` from ``agent`` to every other robot over the simulated channel."""
@@ -247,6 +264,7 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self._big = np.zeros(n, dtype=np.int64)
         self._last = np.zeros((n, 2))
         self._step = 0
+        self._leader_paused = False
         self._trail: list[FloatArray] = []
         self._built = True
         self.agents = list(self.possible_agents)
@@ -282,9 +300,12 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         turn = command[:, 1] * self._max_turn
         if not opts.leader_agent:
             lead = self._graph.leader
-            forward[lead], turn[lead] = self._follower.command(
-                self._pos[lead], float(self._head[lead])
-            )
+            if self._leader_paused:
+                forward[lead] = turn[lead] = 0.0
+            else:
+                forward[lead], turn[lead] = self._follower.command(
+                    self._pos[lead], float(self._head[lead])
+                )
         self._pans = clip_pan(
             self._pans,
             command[:, 2] * self._max_rate,

@@ -242,3 +242,29 @@ def test_a_new_target_starts_a_fresh_loss_count():
     for _ in range(15):
         _, _, _, _, infos = env.step({})
     assert infos["Shayke"]["big_losses"] == 2
+
+
+def test_paused_leader_stands_still_and_drives_on_when_released() -> None:
+    env = formation_env.parallel_env("aibo-diamond", max_cycles=200)
+    env.reset(seed=0)
+    still = {a: np.zeros(3, dtype=np.float32) for a in env.agents}
+    for _ in range(20):
+        env.step(still)
+    lead = env.possible_agents.index(env.leader)
+    moving = env.state()[lead * 10]  # state block: x first
+    env.pause_leader(True)
+    assert env.leader_paused
+    for _ in range(30):
+        env.step(still)
+    x0 = env._world.positions[lead, 0]
+    for _ in range(10):
+        env.step(still)
+    assert env._world.positions[lead, 0] == pytest.approx(x0, abs=1e-3)
+    env.pause_leader(False)
+    for _ in range(20):
+        env.step(still)
+    assert env._world.positions[lead, 0] > x0 + 0.05 > moving
+    with pytest.raises(ScenarioError, match=r"^paused:"):
+        env.pause_leader(1)
+    env.reset(seed=0)
+    assert not env.leader_paused
