@@ -12,7 +12,7 @@ import itertools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, cast
 
 from formation_env.errors import ScenarioError
 from formation_env.frozen import FrozenMapping
@@ -175,6 +175,42 @@ class Fault:
                 raise ScenarioError(
                     "fault.angle_deg", f"only a stuck-pan fault has an angle, not {self.kind}"
                 )
+
+    @classmethod
+    def from_spec(cls, spec: str) -> Fault:
+        """Parse the command-line syntax ``KIND:ROBOT[/SENSOR][:ANGLE][@START[+DURATION]]``.
+
+        ``ANGLE`` (degrees) is only for ``stuck-pan``; ``START`` and ``DURATION``
+        are seconds. Examples: ``stuck-pan:Shayke:60`` (stuck at 60 degrees from
+        the start), ``blind:Poli@5+3`` (blind from 5 s to 8 s),
+        ``dead-sensor:Ubu/camera@10``, ``mute:Gavri@2``.
+
+        Raises:
+            ScenarioError: The text does not parse, or the fault is invalid (field ``fault``).
+
+        Example:
+            >>> Fault.from_spec("blind:Poli@5+3")
+            Fault(kind='blind', robot='Poli', start=5.0, duration=3.0, angle_deg=None, sensor=None)
+        """
+        text, _, when = spec.partition("@")
+        parts = text.split(":")
+        if len(parts) not in (2, 3) or not all(parts):
+            raise ScenarioError(
+                "fault", f"expected KIND:ROBOT[/SENSOR][:ANGLE][@START[+DURATION]], got {spec!r}"
+            )
+        kind, who = parts[0], parts[1]
+        robot, _, sensor = who.partition("/")
+        try:
+            angle = float(parts[2]) if len(parts) == 3 else None
+            start_text, plus, duration_text = when.partition("+")
+            start = float(start_text) if start_text else 0.0
+            duration = float(duration_text) if plus else None
+        except ValueError:
+            raise ScenarioError(
+                "fault", f"expected numbers for angle, start and duration in {spec!r}"
+            ) from None
+        # An unknown kind is rejected by __post_init__, naming the field.
+        return cls(cast(FaultKind, kind), robot, start, duration, angle, sensor or None)
 
     def active(self, time: float) -> bool:
         """Whether the fault is in effect at ``time`` seconds."""
