@@ -1,0 +1,284 @@
+"""Distributed control-graph switching (thesis Section 4.1, Algorithms 7-9).
+
+Algorithm 7 in words: a robot that loses its target (its lost frames pass the
+big-loss threshold while it moves and follows) stops, adds itself and its lost
+edge to its list ``R`` of robots needing new targets, broadcasts "wait for me"
+and starts a timer. A robot that hears "wait for me" stops, adds the sender
+to ``R`` and starts its timer unless it runs already; a waiting robot declares
+no loss of its own. When the waiting is over, every robot records the
+reported losses in its own impossible-monitoring table (Section 4.2), finds
+the affected robots (Algorithm 8), reassigns their targets (Algorithm 9, with
+leader re-selection), takes its own edge in the new graph, clears ``R`` and
+moves on. Every robot runs its own :class:`RobotProtocol` with its own copies
+of the graph, the table, ``R``, its timer, state and epoch, and the instances
+talk only through ``env.broadcast`` and ``env.receive``.
+
+Variants (:data:`VARIANTS`):
+
+* ``static``: as ``dynamic`` but the table never changes, so every switch
+  regenerates the same graph (the thesis's static condition, Section 5.2):
+  a robot that keeps losing its target keeps stopping the team.
+* ``dynamic``: the thesis's timeout synchronisation: a robot recomputes
+  ``timeout`` steps after its timer started. Nothing is acknowledged, so under
+  message loss robots that missed a "wait" compute from different ``R`` and
+  may end with different graphs, and the env's combined assignment may hold a
+  cycle. This is measured (:class:`ProtocolStats`), not prevented.
+* ``dynamic-ack``: every "wait" is acknowledged and retransmitted every
+  ``retransmit`` steps to the robots that have not acknowledged it. The
+  acknowledgement carries the receiver's own lost edge of that epoch: a robot
+  that heard any "wait" is stopped and declares nothing more, so once an
+  initiator holds every acknowledgement it knows the final ``R``, and so does
+  every other initiator. The initiator with the smallest id commits it (a
+  retransmitted COMMIT); every robot recomputes on it from identical tables and
+  graphs, so all graphs agree. Affected robots then take their new edges
+  nearest-the-leader first (each waits for an APPLIED from its new target when
+  that target is affected too), so no mixture of old and new edges ever holds a
+  cycle; a robot still taking its edge does not acknowledge the next "wait",
+  so the next switch starts from a settled graph. Guarantee: at any loss below
+  100% no disagreement and no cycle, unless some robot never answers (a
+  ``mute`` fault): after ``give_up`` steps an initiator proceeds without the
+  silent robots, and after ``2 * give_up`` steps without a commit a waiting
+  robot resumes unchanged. These are the only ways it can disagree.
+* ``centralized``: one ``coordinator`` (default: the leader at reset) collects
+  "wait" messages (retransmitted to it until it acknowledges) for ``timeout``
+  steps after the first, computes the new graph from its own table and
+  broadcasts it whole (with its table), retransmitted until every robot
+  acknowledges holding its edge; the others adopt it as it is, taking their
+  edges in the same order as ``dynamic-ack``, and the coordinator publishes
+  no next graph before the last one is held by all. Every robot ends with the
+  coordinator's graph (a robot that missed the "wait" keeps moving until the
+  graph reaches it; the switch settles once every robot acknowledged it, or
+  after ``give_up`` steps, the only way it can disagree); a muted coordinator
+  leaves the team waiting ``2 * give_up`` steps.
+
+Epochs: ``dynamic-ack`` and ``centralized`` tag messages with the sender's
+epoch; copies from an earlier epoch are acknowledged (so the sender stops
+retransmitting) and otherwise ignored, copies from a later one are left for
+retransmission. The timeout variants send every message once, and as
+``timeout`` exceeds the latency no copy outlives the switch it belongs to.
+
+A switch (:class:`ProtocolStats`) is one stretch of steps during which some
+robot waits (``centralized``: or the coordinator's graph is still being
+delivered), ending when none does; it counts when some instance recomputed.
+
+Loss detection: a moving, following robot declares a loss on the first step
+on which its lost frames reach ``big_loss + 1`` or more (the threshold crossing
+when it moves throughout; a robot whose loss could not be declared while it
+waited declares it once it moves again). A robot whose own loss was part of a
+switch re-takes its edge (``env.set_target``), which restarts its loss count,
+even when the edge did not change (``static``).
+
+Example:
+    >>> import formation_env
+    >>> env = formation_env.parallel_env("aibo-diamond", max_cycles=20)
+    >>> observations, _ = env.reset(seed=0)
+    >>> protocol = SwitchingProtocol(env, variant="dynamic-ack")
+    >>> protocol.step(observations), protocol.graphs_agree(), protocol.stats.switches
+    (frozenset(), True, 0)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from formation_env.baselines.messages import (
+    VARIANTS,
+    LostEdge,
+    ProtocolConfig,
+    ProtocolStats,
+    SwitchEvent,
+    has_cycle,
+)
+from formation_env.baselines.robot_protocol import MOVING, WAITING, RobotProtocol, Team
+from formation_env.envs import layout
+from formation_env.envs.formation_v0 import FormationEnv
+from formation_env.errors import ScenarioError
+from formation_env.frozen import FrozenMapping
+from formation_env.graphs.switching import ImpossibleMonitoringTable, additive_update
+
+__all__ = [
+    "VARIANTS",
+    "ProtocolConfig",
+    "ProtocolStats",
+    "RobotProtocol",
+    "SwitchEvent",
+    "SwitchingProtocol",
+]
+
+_FRAMES_LOST = layout.obs_index("frames_lost")
+_HAS_TARGET = layout.obs_index("has_target")
+_INBOX = layout.obs_index("inbox")
+
+
+class SwitchingProtocol:
+    """Every robot's instance of the protocol, run step by step next to the env.
+
+    Args:
+        env: The ``formation_v0`` parallel env.
+        config: The protocol parameters (default :class:`ProtocolConfig`).
+        **overrides: Fields of :class:`ProtocolConfig` replacing those of ``config``.
+
+    Attributes:
+        env: The env.
+        config: The parameters in force.
+        robots: Each robot's :class:`RobotProtocol`, in id order.
+        stats: Counts of the episode so far.
+
+    Raises:
+        ScenarioError: An unknown parameter or a bad value (named), a ``timeout``
+            not above the channel latency, or an unknown ``coordinator``.
+    """
+
+    def __init__(
+        self, env: FormationEnv, config: ProtocolConfig | None = None, **overrides: Any
+    ) -> None:
+        config = config if config is not None else ProtocolConfig()
+        fields = {f.name for f in dataclasses.fields(ProtocolConfig)}
+        for key in sorted(overrides):
+            if key not in fields:
+                raise ScenarioError(
+                    key, f"unknown protocol parameter; parameters are {sorted(fields)}"
+                )
+        config = dataclasses.replace(config, **overrides) if overrides else config
+        latency = env.options.channel.latency
+        if config.variant != "dynamic-ack" and config.timeout <= latency:
+            raise ScenarioError(
+                "timeout",
+                f"must exceed the channel latency ({latency} steps), got {config.timeout}",
+            )
+        if config.coordinator is not None and config.coordinator not in env.possible_agents:
+            raise ScenarioError(
+                "coordinator",
+                f"no robot is called {config.coordinator!r}; robots are {env.possible_agents}",
+            )
+        self.env = env
+        self.config = config
+        self.robots: dict[str, RobotProtocol] = {}
+        self.stats = ProtocolStats()
+        self.reset()
+
+    def reset(self) -> None:
+        """Start an episode; call it right after ``env.reset``."""
+        env, cfg = self.env, self.config
+        coordinator = cfg.coordinator if cfg.coordinator is not None else env.leader
+        self._team = Team(env, cfg, coordinator)
+        self._big_loss = cfg.big_loss if cfg.big_loss is not None else env.options.big_loss
+        graph = env.control_graph()
+        table = ImpossibleMonitoringTable(
+            update=additive_update(cfg.table_step), weight_map=cfg.weight_map
+        )
+        self.robots = {
+            name: RobotProtocol(self._team, name, graph, table) for name in env.possible_agents
+        }
+        self._order = list(self.robots.values())
+        self.stats = ProtocolStats()
+        self._active = False
+        self._holding = False
+        self._prior_pause = False
+        self._open_since: int | None = None
+
+    def graphs_agree(self) -> bool:
+        """Whether every instance holds the same graph (leader, targets, sensors)."""
+        views = {(r.graph.leader, r.graph.target, r.graph.sensor) for r in self._order}
+        return len(views) == 1
+
+    def _lost(self, row: np.ndarray) -> bool:
+        return bool(row[_FRAMES_LOST] > self._big_loss and row[_HAS_TARGET] > 0.5)
+
+    def _lost_edge(self, robot: RobotProtocol) -> LostEdge | None:
+        edge = self.env.assignment[robot.name]
+        if edge is None:
+            return None
+        team = self._team
+        return LostEdge(robot.id, team.index[edge[0]], team.sensors[robot.id][edge[1]])
+
+    def step(self, observations: Mapping[str, np.ndarray]) -> frozenset[str]:
+        """Run every robot's instance for one env step; call it before choosing actions.
+
+        Reads the inboxes, declares losses from ``observations`` (lost frames,
+        whether the robot follows, its inbox size), sends messages, applies
+        each robot's own edge to the env and holds the leader while it waits.
+
+        Returns:
+            The robots that must stand still this step.
+        """
+        team, stats = self._team, self.stats
+        if not self._active and not any(
+            row[_INBOX] > 0 or self._lost(row)
+            for name in team.names
+            if (row := observations.get(name)) is not None
+        ):
+            team.step += 1
+            stats.cycle_steps += has_cycle(self.env.assignment)
+            return frozenset()
+        env = self.env
+        for robot in self._order:
+            for message in env.receive(robot.name):
+                robot.handle(message)
+        for robot in self._order:
+            row = observations.get(robot.name)
+            if (
+                robot.state == MOVING
+                and robot.resumed_at != team.step
+                and row is not None
+                and self._lost(row)
+            ):
+                edge = self._lost_edge(robot)
+                if edge is not None:
+                    robot.lose(edge)
+        for robot in self._order:
+            robot.tick()
+        waiting = frozenset(r.name for r in self._order if r.state == WAITING)
+        self._active = bool(waiting) or any(r.outbox for r in self._order)
+        self._hold_leader(self.robots[env.leader].state == WAITING)
+        stats.cycle_steps += has_cycle(env.assignment)
+        stats.waiting_steps += len(waiting)
+        busy = bool(waiting) or self._delivering()
+        if busy and self._open_since is None:
+            self._open_since = team.step
+        elif not busy and self._open_since is not None:
+            self._settle()
+        team.step += 1
+        return waiting
+
+    def _delivering(self) -> bool:
+        """``centralized``: whether the coordinator's last graph has yet to reach some robot."""
+        if self.config.variant != "centralized":
+            return False
+        chief = self.robots[self._team.coordinator]
+        return ("graph", chief.epoch) in chief.outbox
+
+    def _hold_leader(self, wanted: bool) -> None:
+        """Pause the env's leader while its instance waits; restore the pause it had."""
+        if wanted and not self._holding:
+            self._prior_pause = self.env.leader_paused
+            self.env.pause_leader(True)
+            self._holding = True
+        elif not wanted and self._holding:
+            self.env.pause_leader(self._prior_pause)
+            self._holding = False
+
+    def _settle(self) -> None:
+        """No robot waits any more: count the switch and whether the graphs agree."""
+        team, stats, env = self._team, self.stats, self.env
+        if team.recomputed:
+            agreed = self.graphs_agree()
+            stats.switches += 1
+            stats.disagreements += not agreed
+            stats.events.append(
+                SwitchEvent(
+                    step=team.step,
+                    start_step=self._open_since if self._open_since is not None else team.step,
+                    initiators=tuple(team.initiators),
+                    affected=tuple(team.names[v] for v in sorted(team.affected)),
+                    assignment=FrozenMapping(env.assignment),
+                    leader=env.leader,
+                    agreed=agreed,
+                )
+            )
+        self._open_since = None
+        team.initiators, team.affected, team.recomputed = [], set(), False
