@@ -8,6 +8,9 @@ Subcommands:
 * ``presets``: list the presets; ``show PRESET``: print a preset's YAML.
 * ``draw SCENARIO -o graph.png``: draw the control graph.
 * ``demo [--out results]``: the control graphs of every thesis preset.
+* ``run --policy dynamic --scenario aibo-diamond --course straight-6m
+  [--fault SPEC ...] [--message-loss P] [--seed N] [--video out.mp4] [--json]``:
+  one episode of a scripted policy, and its metrics.
 
 ``SCENARIO`` is a scenario file (YAML or JSON) or a preset name. Bad input ends
 with exit status 2 and one line on standard error naming the offending field.
@@ -20,7 +23,7 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from formation_env.errors import ScenarioError
 from formation_env.graphs.export import format_exact
@@ -143,6 +146,52 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _param(text: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` with VALUE read as JSON when it parses (numbers, true), else text."""
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    try:
+        return key, json.loads(value)
+    except json.JSONDecodeError:
+        return key, value
+
+
+def _run(args: argparse.Namespace) -> int:
+    from formation_env.baselines.episode import METRIC_KEYS
+    from formation_env.baselines.run import run_scripted
+
+    if args.video is not None and Path(args.video).suffix.lower() not in (".mp4", ".gif"):
+        raise ScenarioError("--video", f"expected a .mp4 or .gif file, got {args.video!r}")
+    result = run_scripted(
+        args.policy,
+        args.scenario,
+        args.course,
+        faults=args.fault,
+        message_loss=args.message_loss,
+        latency=args.latency,
+        seed=args.seed,
+        big_loss=args.big_loss,
+        max_cycles=args.max_cycles,
+        video=args.video,
+        policy_params=dict(args.param),
+    )
+    if args.json:
+        header = {"policy": args.policy, "scenario": args.scenario, "course": args.course}
+        print(json.dumps({**header, **result.to_json()}))
+        return 0
+    ending = "finished the course" if result.finished else "truncated"
+    print(
+        f"{args.policy} on {args.scenario} / {args.course or 'default course'}, seed {args.seed}: "
+        f"{ending} after {result.steps} steps; leader {result.leader}"
+    )
+    rows = [[k, f"{result.metrics[k]:.2f}"] for k in METRIC_KEYS]
+    print(_table(rows, ["metric", "value"]))
+    if args.video:
+        print(f"wrote {args.video}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``formation-env``."""
     parser = _Parser(prog=PROG, description="Robust multi-robot formations (thesis tools).")
@@ -179,6 +228,39 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="results", help="output directory (default: results)")
     demo.add_argument("--no-draw", action="store_true", help="JSON and index only, no drawings")
     demo.set_defaults(func=_demo)
+
+    run = sub.add_parser("run", help="run one episode of a scripted policy and print its metrics")
+    run.add_argument(
+        "--policy",
+        default="dynamic",
+        help="fixed, static, dynamic, dynamic-ack or centralized (default: dynamic)",
+    )
+    run.add_argument("--scenario", default="aibo-diamond", help="preset name or scenario file")
+    run.add_argument("--course", help="straight-6m, turns or obstacles (default: the scenario's)")
+    run.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="KIND:ROBOT[/SENSOR][:ANGLE][@START[+DURATION]], e.g. stuck-pan:Shayke:60 "
+        "(repeatable; kinds: stuck-pan, blind, dead-sensor, mute)",
+    )
+    run.add_argument("--message-loss", type=float, default=0.0, help="per-receiver loss, [0, 1]")
+    run.add_argument("--latency", type=int, default=1, help="message latency in steps")
+    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--big-loss", type=int, help="lost frames that start a switch (default 11)")
+    run.add_argument("--max-cycles", type=int, default=1500, help="steps before truncation")
+    run.add_argument("--video", help="write the episode to this .mp4 or .gif")
+    run.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        type=_param,
+        metavar="KEY=VALUE",
+        help="controller gain or protocol setting, e.g. timeout=15 (repeatable)",
+    )
+    run.add_argument("--json", action="store_true", help="print one JSON object")
+    run.set_defaults(func=_run)
     return parser
 
 

@@ -1,0 +1,307 @@
+"""Run one episode with a policy and score it with the thesis's measures (Section 5.2).
+
+:class:`EpisodeRecorder` accumulates, step by step, what the evaluation
+reports; :func:`run_episode` runs a policy through one episode and returns
+:class:`EpisodeResult`. Metric keys (shared with the evaluation and the
+comparison of learned policies, see :data:`METRIC_KEYS`):
+
+=========================  =====  ====================================================
+key                        unit   meaning
+=========================  =====  ====================================================
+``position_error_mm``      mm     mean over follower-steps of the distance from where
+                                  the current edge puts the follower
+``distance_error_mm``      mm     mean over follower-steps of ``|separation - desired|``
+``angle_error_deg``        deg    mean over follower-steps of ``|bearing - desired|``
+``course_time_s``          s      time until the leader finished the course (the
+                                  episode length when it did not: see ``finished``)
+``connected_pct``          %      steps in which the team was connected: a legal
+                                  graph and no follower past the big-loss threshold
+``formation_pct_distance`` %      follower-steps within the distance tolerance
+``formation_pct_angle``    %      follower-steps within the angle tolerance
+``formation_pct_both``     %      follower-steps within both
+``switches``               count  completed control-graph recomputations
+``little_losses``          count  runs of lost frames longer than the little-loss threshold
+``big_losses``             count  runs longer than the big-loss threshold
+``cycle_steps``            steps  steps in which the robots' edges held a cycle
+``disagreements``          count  switches after which robots held different graphs
+=========================  =====  ====================================================
+
+Errors and the formation percentages are over followers (the leader has no
+edge); the thesis measured them for one robot (Shayke), which
+``per_robot`` in :class:`EpisodeResult` gives.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from formation_env.errors import ScenarioError
+
+__all__ = ["METRIC_KEYS", "EpisodeRecorder", "EpisodeResult", "Policy", "run_episode"]
+
+METRIC_KEYS: tuple[str, ...] = (
+    "position_error_mm",
+    "distance_error_mm",
+    "angle_error_deg",
+    "course_time_s",
+    "connected_pct",
+    "formation_pct_distance",
+    "formation_pct_angle",
+    "formation_pct_both",
+    "switches",
+    "little_losses",
+    "big_losses",
+    "cycle_steps",
+    "disagreements",
+)
+"""The metric keys of every episode, in report order."""
+
+
+class Policy(Protocol):
+    """What :func:`run_episode` needs of a policy."""
+
+    def reset(self) -> None:
+        """Forget the last episode (called after ``env.reset``)."""
+
+    def act(self, observations: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Actions of every agent for the observations of this step."""
+
+
+@dataclass
+class _Sums:
+    """Running sums of one robot's per-step measures while it follows."""
+
+    steps: int = 0
+    position: float = 0.0
+    distance: float = 0.0
+    angle: float = 0.0
+    in_distance: int = 0
+    in_angle: int = 0
+    in_both: int = 0
+
+
+@dataclass
+class EpisodeRecorder:
+    """Accumulate an episode's metrics from the env's ``infos``, one step at a time.
+
+    Args:
+        dt: Seconds per step.
+    """
+
+    dt: float
+    steps: int = 0
+    connected_steps: int = 0
+    finished: bool = False
+    _robots: dict[str, _Sums] = field(default_factory=dict)
+    _last: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    def record(self, infos: Mapping[str, Mapping[str, Any]]) -> None:
+        """Add one step's ``infos`` (as ``env.step`` returned them)."""
+        if not infos:
+            return
+        self.steps += 1
+        team = next(iter(infos.values()))["team"]
+        self.connected_steps += bool(team["connected"])
+        for name, info in infos.items():
+            sums = self._robots.setdefault(name, _Sums())
+            if info["target"] is None:
+                continue
+            sums.steps += 1
+            sums.position += info["position_error_m"]
+            sums.distance += info["distance_error_m"]
+            sums.angle += info["angle_error_deg"]
+            sums.in_distance += bool(info["in_distance"])
+            sums.in_angle += bool(info["in_angle"])
+            sums.in_both += bool(info["in_distance"] and info["in_angle"])
+        self._last = infos
+
+    def metrics(self, protocol_stats: Any = None) -> dict[str, float]:
+        """The metrics so far, keys :data:`METRIC_KEYS`; switch counts from ``protocol_stats``.
+
+        ``protocol_stats`` is a :class:`~formation_env.baselines.protocol.ProtocolStats`
+        (or anything with ``switches``, ``cycle_steps`` and ``disagreements``);
+        ``None`` counts no switches.
+        """
+        total = _Sums()
+        for sums in self._robots.values():
+            for name in vars(total):
+                setattr(total, name, getattr(total, name) + getattr(sums, name))
+        return {
+            **_summary(total),
+            "course_time_s": self.steps * self.dt,
+            "connected_pct": _pct(self.connected_steps, self.steps),
+            "switches": float(getattr(protocol_stats, "switches", 0)),
+            "little_losses": float(sum(i["little_losses"] for i in self._last.values())),
+            "big_losses": float(sum(i["big_losses"] for i in self._last.values())),
+            "cycle_steps": float(getattr(protocol_stats, "cycle_steps", 0)),
+            "disagreements": float(getattr(protocol_stats, "disagreements", 0)),
+        }
+
+    def per_robot(self) -> dict[str, dict[str, float]]:
+        """Per follower: its error means, formation percentages and loss counts."""
+        out = {}
+        for name, sums in self._robots.items():
+            if sums.steps:
+                out[name] = {
+                    **_summary(sums),
+                    "little_losses": float(self._last[name]["little_losses"]),
+                    "big_losses": float(self._last[name]["big_losses"]),
+                }
+        return out
+
+
+def _pct(part: int, whole: int) -> float:
+    return 100.0 * part / whole if whole else math.nan
+
+
+def _summary(s: _Sums) -> dict[str, float]:
+    mean = (lambda x: x / s.steps) if s.steps else (lambda x: math.nan)
+    return {
+        "position_error_mm": 1000.0 * mean(s.position),
+        "distance_error_mm": 1000.0 * mean(s.distance),
+        "angle_error_deg": mean(s.angle),
+        "formation_pct_distance": _pct(s.in_distance, s.steps),
+        "formation_pct_angle": _pct(s.in_angle, s.steps),
+        "formation_pct_both": _pct(s.in_both, s.steps),
+    }
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """One episode's outcome.
+
+    Attributes:
+        metrics: The metrics of :data:`METRIC_KEYS`.
+        per_robot: Per follower, its own errors, formation percentages and losses.
+        finished: Whether the leader finished the course (else truncated).
+        steps: Steps taken.
+        seed: The seed of ``env.reset``.
+        events: What the switching protocol recorded (empty without one).
+        final_assignment: Each robot's ``(target, sensor)`` at the end (``None``: leader).
+        leader: The leader at the end.
+    """
+
+    metrics: dict[str, float]
+    per_robot: dict[str, dict[str, float]]
+    finished: bool
+    steps: int
+    seed: int | None
+    events: tuple[Any, ...] = ()
+    final_assignment: dict[str, tuple[str, str] | None] = field(default_factory=dict)
+    leader: str = ""
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready dict (NaN metrics become ``None``)."""
+
+        def clean(value: float) -> float | None:
+            return None if math.isnan(value) else value
+
+        return {
+            "seed": self.seed,
+            "steps": self.steps,
+            "finished": self.finished,
+            "leader": self.leader,
+            "metrics": {k: clean(v) for k, v in self.metrics.items()},
+            "per_robot": {
+                name: {k: clean(v) for k, v in values.items()}
+                for name, values in self.per_robot.items()
+            },
+            "final_assignment": {
+                name: None if edge is None else list(edge)
+                for name, edge in self.final_assignment.items()
+            },
+            "switch_events": [_event_json(e) for e in self.events],
+        }
+
+
+def _event_json(event: Any) -> Any:
+    if hasattr(event, "__dataclass_fields__"):
+        return {
+            k: _event_json(getattr(event, k)) for k in event.__dataclass_fields__ if k[0] != "_"
+        }
+    if isinstance(event, Mapping):
+        return {str(k): _event_json(v) for k, v in event.items()}
+    if isinstance(event, list | tuple | set | frozenset):
+        items = sorted(event) if isinstance(event, set | frozenset) else event
+        return [_event_json(v) for v in items]
+    return event
+
+
+def run_episode(
+    env: Any,
+    policy: Policy,
+    seed: int | None = None,
+    video: str | Path | None = None,
+    fps: int | None = None,
+) -> EpisodeResult:
+    """Run ``policy`` in ``env`` for one episode and score it.
+
+    Args:
+        env: A ``formation_v0`` parallel env.
+        policy: Anything with ``reset()`` and ``act(observations)``, such as
+            :func:`formation_env.baselines.make_policy`'s result.
+        seed: Seed of ``env.reset``.
+        video: Write the episode as a video here (``.mp4``, ``.gif``; needs the
+            ``viz`` extra and an env made with ``render_mode="rgb_array"``).
+        fps: Frames per second of the video (default: the env's ``render_fps``).
+
+    Raises:
+        ScenarioError: ``video`` is given but the env does not render frames
+            (field ``video``).
+    """
+    if video is not None and getattr(env, "render_mode", None) != "rgb_array":
+        raise ScenarioError("video", "needs an env made with render_mode='rgb_array'")
+    observations, infos = env.reset(seed=seed)
+    policy.reset()
+    recorder = EpisodeRecorder(env.options.dt)
+    frames: list[np.ndarray] = []
+    if video is not None:
+        frames.append(env.render())
+    terminated = False
+    while env.agents:
+        observations, _, terminations, _, infos = env.step(policy.act(observations))
+        recorder.record(infos)
+        terminated = terminated or any(terminations.values())
+        if video is not None:
+            frames.append(env.render())
+    stats = getattr(policy, "stats", None)
+    if video is not None:
+        _write_video(Path(video), frames, fps or env.metadata["render_fps"])
+    return EpisodeResult(
+        metrics=recorder.metrics(stats),
+        per_robot=recorder.per_robot(),
+        finished=terminated,
+        steps=recorder.steps,
+        seed=seed,
+        events=tuple(getattr(stats, "events", ())),
+        final_assignment=dict(env.assignment),
+        leader=env.leader,
+    )
+
+
+def _write_video(path: Path, frames: list[np.ndarray], fps: int) -> None:
+    """Write ``frames`` with imageio, to a temporary name first (nothing half-written)."""
+    try:
+        # Typed Any: imageio's stubs do not know its writers' methods.
+        imageio: Any = importlib.import_module("imageio.v2")
+    except ImportError as exc:  # pragma: no cover - the viz extra is installed in CI
+        raise ScenarioError("video", "needs imageio: pip install 'formation-env[viz]'") from exc
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
+    try:
+        if path.suffix.lower() == ".gif":
+            imageio.mimsave(partial, frames, duration=1000.0 / fps, loop=0)
+        else:
+            with imageio.get_writer(partial, fps=fps, macro_block_size=16) as writer:
+                for frame in frames:
+                    writer.append_data(frame)
+        partial.replace(path)
+    finally:
+        partial.unlink(missing_ok=True)

@@ -1,0 +1,70 @@
+"""One scripted episode from plain settings: what ``formation-env run`` does."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from formation_env.baselines.episode import EpisodeResult, run_episode
+from formation_env.baselines.policy import make_policy
+from formation_env.world.config import ChannelConfig, Fault
+
+__all__ = ["run_scripted"]
+
+
+def run_scripted(
+    policy: str = "dynamic",
+    scenario: Any = "aibo-diamond",
+    course: Any = None,
+    *,
+    faults: Sequence[Fault | str] = (),
+    message_loss: float = 0.0,
+    latency: int = 1,
+    seed: int | None = 0,
+    big_loss: int | None = None,
+    max_cycles: int = 1500,
+    video: str | Path | None = None,
+    policy_params: dict[str, Any] | None = None,
+    **env_options: Any,
+) -> EpisodeResult:
+    """Run one episode of the scripted ``policy`` and score it.
+
+    Args:
+        policy: A name of :data:`~formation_env.baselines.policy.POLICIES`.
+        scenario: A preset name, a scenario file or a Scenario.
+        course: A course name or Course (``None``: the scenario's, else ``straight-6m``).
+        faults: Scheduled faults, as :class:`Fault` or in the syntax of
+            :meth:`Fault.from_spec` (``"stuck-pan:Shayke:60"``).
+        message_loss: Probability that one receiver misses one message.
+        latency: Steps a message takes.
+        seed: Seed of the episode.
+        big_loss: Consecutive lost frames that start the switching protocol
+            (``None``: the env's default, 11).
+        max_cycles: Steps before the episode is truncated.
+        video: Write a video of the episode here (``.mp4`` or ``.gif``).
+        policy_params: Controller gains and protocol settings by name.
+        **env_options: Further options of ``formation_v0``.
+
+    Raises:
+        ScenarioError: A bad setting, named.
+    """
+    from formation_env.envs import parallel_env
+
+    options = dict(env_options)
+    if big_loss is not None:
+        options["big_loss"] = big_loss
+    env = parallel_env(
+        scenario,
+        course,
+        render_mode="rgb_array" if video is not None else None,
+        max_cycles=max_cycles,
+        faults=tuple(f if isinstance(f, Fault) else Fault.from_spec(f) for f in faults),
+        channel=ChannelConfig(latency=latency, loss=message_loss),
+        **options,
+    )
+    try:
+        scripted = make_policy(policy, env, **(policy_params or {}))
+        return run_episode(env, scripted, seed=seed, video=video)
+    finally:
+        env.close()
