@@ -17,3 +17,6 @@ def test_readme_python_tour_runs(tmp_path, monkeypatch):
     assert (tmp_path / "diamond.png").exists()
     new = namespace["new"]
     assert new.legal and new.multigraph.names[new.target[3]] == "Ubu"
+    # The scripted-baseline tour: Shayke's stuck head leaves it Ubu only.
+    assert namespace["env"].assignment["Shayke"] == ("Ubu", "head")
+    assert namespace["result"].metrics["switches"] >= 1
