@@ -1,0 +1,222 @@
+"""Trials of the evaluation: one scripted episode each, run serially, in processes or on Ray.
+
+A :class:`Trial` fixes everything an episode depends on, its seed included, so
+:func:`run_trials` gives the same rows whatever the worker count or backend;
+rows come back in the order of the trials.
+
+>>> row = run_trial(Trial("demo", "dynamic", "aibo-diamond", None, seed=1, max_cycles=20))
+>>> row["condition"], row["seed"], row["steps"]
+('demo', 1, 20)
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import math
+import multiprocessing
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+from formation_env.baselines import METRIC_KEYS, run_scripted
+from formation_env.errors import ScenarioError
+
+__all__ = ["BACKENDS", "PER_ROBOT_KEYS", "TRIAL_COLUMNS", "Trial", "run_trial", "run_trials"]
+
+BACKENDS: tuple[str, ...] = ("local", "ray")
+"""Values of ``backend`` in :func:`run_trials`."""
+
+PER_ROBOT_KEYS: tuple[str, ...] = (
+    "position_error_mm",
+    "distance_error_mm",
+    "angle_error_deg",
+    "formation_pct_distance",
+    "formation_pct_angle",
+    "formation_pct_both",
+    "little_losses",
+    "big_losses",
+)
+"""Per-robot measures copied into a row for the trial's ``focus`` robot."""
+
+TRIAL_COLUMNS: tuple[str, ...] = (
+    "condition",
+    "policy",
+    "scenario",
+    "course",
+    "seed",
+    "big_loss",
+    "faults",
+    "message_loss",
+    "max_cycles",
+    "policy_params",
+    "focus",
+)
+"""The columns of a row that describe its trial, in row order."""
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One episode of the evaluation.
+
+    Attributes:
+        condition: Label of the experimental condition (free text, e.g. ``"loss-11"``).
+        policy: Scripted policy name (see :data:`~formation_env.baselines.POLICIES`).
+        scenario: Preset name or scenario file.
+        course: Course name (``None``: the scenario's).
+        seed: Seed of the episode.
+        big_loss: Big-loss threshold in frames (``None``: the env's default).
+        faults: Faults in the syntax of :meth:`~formation_env.world.config.Fault.from_spec`.
+        message_loss: Probability that one receiver misses one message.
+        max_cycles: Steps before the episode is truncated.
+        policy_params: Controller gains and protocol settings as ``(name, value)`` pairs
+            (a tuple, so that the trial stays hashable).
+        focus: A robot whose per-robot measures get their own columns,
+            ``<name lowercased>_<measure>`` (the thesis measured Shayke); NaN
+            when the robot has no per-robot measures (the leader, or no such robot).
+    """
+
+    condition: str
+    policy: str
+    scenario: str
+    course: str | None
+    seed: int
+    big_loss: int | None = None
+    faults: tuple[str, ...] = ()
+    message_loss: float = 0.0
+    max_cycles: int = 3000
+    policy_params: tuple[tuple[str, Any], ...] = ()
+    focus: str | None = None
+
+
+def run_trial(trial: Trial) -> dict[str, Any]:
+    """Run one trial and flatten it into a row.
+
+    Args:
+        trial: The trial.
+
+    Returns:
+        The columns :data:`TRIAL_COLUMNS` (``faults`` joined by ``;``,
+        ``policy_params`` as sorted JSON), every metric of
+        :data:`~formation_env.baselines.METRIC_KEYS`, ``finished``, ``steps``
+        and, with a ``focus``, its :data:`PER_ROBOT_KEYS` columns.
+
+    Raises:
+        ScenarioError: A bad setting of the trial, named.
+    """
+    params = dict(trial.policy_params)
+    result = run_scripted(
+        trial.policy,
+        trial.scenario,
+        trial.course,
+        faults=trial.faults,
+        message_loss=trial.message_loss,
+        seed=trial.seed,
+        big_loss=trial.big_loss,
+        max_cycles=trial.max_cycles,
+        policy_params=params or None,
+    )
+    row: dict[str, Any] = {
+        "condition": trial.condition,
+        "policy": trial.policy,
+        "scenario": trial.scenario,
+        "course": trial.course,
+        "seed": trial.seed,
+        "big_loss": trial.big_loss,
+        "faults": ";".join(trial.faults),
+        "message_loss": trial.message_loss,
+        "max_cycles": trial.max_cycles,
+        "policy_params": json.dumps(params, sort_keys=True, default=str),
+        "focus": trial.focus,
+    }
+    for key in METRIC_KEYS:
+        row[key] = float(result.metrics.get(key, math.nan))
+    row["finished"] = bool(result.finished)
+    row["steps"] = int(result.steps)
+    if trial.focus is not None:
+        robot = result.per_robot.get(trial.focus, {})
+        prefix = trial.focus.lower()
+        for key in PER_ROBOT_KEYS:
+            row[f"{prefix}_{key}"] = float(robot.get(key, math.nan))
+    return row
+
+
+def run_trials(
+    trials: Sequence[Trial],
+    workers: int = 1,
+    backend: str = "local",
+    progress: bool = True,
+    *,
+    ray_address: str | None = None,
+) -> list[dict[str, Any]]:
+    """Run ``trials`` and return their rows in the same order.
+
+    Args:
+        trials: The trials.
+        workers: Processes (local backend; 1 runs in this process) or, when
+            this call starts Ray itself, the CPUs Ray gets.
+        backend: ``"local"`` (:class:`~concurrent.futures.ProcessPoolExecutor`
+            with spawned processes) or ``"ray"`` (one Ray task per trial; Ray
+            is imported only here and initialised only when it is not yet).
+        progress: Show a tqdm progress bar over the trials.
+        ray_address: Address of a Ray cluster to join (``None``: start a local one).
+
+    Returns:
+        One row of :func:`run_trial` per trial, in the order of ``trials``.
+
+    Raises:
+        ScenarioError: ``workers`` below 1, an unknown ``backend``, or a bad trial.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ScenarioError("workers", f"must be an integer of at least 1, got {workers!r}")
+    if backend not in BACKENDS:
+        raise ScenarioError("backend", f"must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    for i, trial in enumerate(trials):
+        if not isinstance(trial, Trial):
+            raise ScenarioError(f"trials[{i}]", f"must be a Trial, got {type(trial).__name__}")
+    trials = list(trials)
+    if not trials:
+        return []
+    if backend == "ray":
+        return _run_ray(trials, workers, progress, ray_address)
+    if workers == 1:
+        return list(_progress(map(run_trial, trials), len(trials), progress))
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(workers, len(trials)), mp_context=context) as pool:
+        return list(_progress(pool.map(run_trial, trials), len(trials), progress))
+
+
+def _progress(rows: Iterator[dict[str, Any]], total: int, show: bool) -> Iterator[dict[str, Any]]:
+    """``rows``, with a tqdm bar over ``total`` trials when ``show``."""
+    if not show:
+        return rows
+    bar: Iterator[dict[str, Any]] = _tqdm()(rows, total=total, desc="trials", unit="trial")
+    return bar
+
+
+def _tqdm() -> Any:
+    """The progress bar class of tqdm, untyped (tqdm ships no type information)."""
+    return importlib.import_module("tqdm.auto").tqdm
+
+
+def _run_ray(
+    trials: list[Trial], workers: int, progress: bool, address: str | None
+) -> list[dict[str, Any]]:
+    """Run ``trials`` as Ray tasks and gather their rows in order."""
+    ray: Any = importlib.import_module("ray")
+    if not ray.is_initialized():
+        if address is None:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address)
+    remote = ray.remote(num_cpus=1)(run_trial)
+    refs = [remote.remote(trial) for trial in trials]
+    if progress:
+        with _tqdm()(total=len(refs), desc="trials", unit="trial") as bar:
+            pending = list(refs)
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                bar.update(len(done))
+    rows: list[dict[str, Any]] = ray.get(refs)
+    return rows
