@@ -90,9 +90,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from formation_env.baselines.estimator import TargetTracker, wrap
+from formation_env.baselines.estimator import TargetTracker
 from formation_env.envs import layout
 from formation_env.errors import ScenarioError
+from formation_env.world.angles import wrap
 
 __all__ = ["LAWS", "ControllerGains", "FormationController"]
 

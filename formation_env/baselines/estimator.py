@@ -49,19 +49,12 @@ from __future__ import annotations
 
 import math
 
+from formation_env.world.angles import wrap
+
 __all__ = ["TargetTracker"]
 
 _N0 = 2
 _MAX_TURN = 2.0  # rad/s: no robot turns faster; clips the turn rate's raw samples
-
-
-def wrap(angle: float) -> float:
-    """Wrap an angle in radians to (-pi, pi].
-
-    >>> round(wrap(3 * math.pi / 2), 4)
-    -1.5708
-    """
-    return math.pi - (math.pi - angle) % (2.0 * math.pi)
 
 
 class TargetTracker:

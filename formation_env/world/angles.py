@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["wrap_angle"]
+__all__ = ["wrap", "wrap_angle"]
 
 _TWO_PI = 2.0 * math.pi
 
@@ -21,3 +21,13 @@ def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     """
     wrapped: NDArray[np.float64] = math.pi - np.mod(math.pi - angle, _TWO_PI)
     return wrapped
+
+
+def wrap(angle: float) -> float:
+    """Wrap one angle in radians to (-pi, pi]: :func:`wrap_angle` for a Python float.
+
+    Example:
+        >>> round(wrap(3 * math.pi / 2), 4)
+        -1.5708
+    """
+    return math.pi - (math.pi - angle) % _TWO_PI

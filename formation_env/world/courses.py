@@ -19,6 +19,7 @@ import numpy.typing as npt
 
 from formation_env.errors import ScenarioError
 from formation_env.frozen import FrozenMapping
+from formation_env.world.angles import wrap
 from formation_env.world.config import Course, Obstacle
 
 __all__ = ["COURSES", "PathFollower", "arena_for", "course", "course_names", "rounded_polyline"]
@@ -118,11 +119,6 @@ def course(name_or_course: str | Course) -> Course:
         raise ScenarioError(
             "course", f"unknown course {name_or_course!r}; expected one of {course_names()}"
         ) from None
-
-
-def _wrap(angle: float) -> float:
-    """An angle wrapped to (-pi, pi]."""
-    return math.pi - (math.pi - angle) % (2.0 * math.pi)
 
 
 def _point(name: str, value: npt.ArrayLike) -> Point:
@@ -260,7 +256,7 @@ class PathFollower:
         self._project(x, y)
         tx, ty = self._point_at(self._s + self.lookahead)
         distance = math.hypot(tx - x, ty - y)
-        alpha = _wrap(math.atan2(ty - y, tx - x) - heading)
+        alpha = wrap(math.atan2(ty - y, tx - x) - heading)
         speed = self.course.speed
         turn = speed * 2.0 * math.sin(alpha) / max(distance, 1e-9)
         if abs(alpha) > math.pi / 2.0:  # facing away: turn on the spot, full rate
