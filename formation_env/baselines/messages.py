@@ -29,7 +29,6 @@ __all__ = [
     "ProtocolStats",
     "SwitchEvent",
     "Wait",
-    "has_cycle",
 ]
 
 VARIANTS: tuple[str, ...] = ("static", "dynamic", "dynamic-ack", "centralized")
@@ -212,26 +211,3 @@ class ProtocolStats:
     cycle_steps: int = 0
     waiting_steps: int = 0
     events: list[SwitchEvent] = field(default_factory=list)
-
-
-def has_cycle(assignment: Mapping[str, tuple[str, str] | None]) -> bool:
-    """Whether following targets leads some robot back to itself.
-
-    Example:
-        >>> has_cycle({"a": None, "b": ("a", "s"), "c": ("b", "s")})
-        False
-        >>> has_cycle({"a": None, "b": ("c", "s"), "c": ("b", "s")})
-        True
-    """
-    done: set[str] = set()
-    for start in assignment:
-        trail: list[str] = []
-        robot: str | None = start
-        while robot is not None and robot not in done:
-            if robot in trail:
-                return True
-            trail.append(robot)
-            edge = assignment.get(robot)
-            robot = None if edge is None else edge[0]
-        done.update(trail)
-    return False

@@ -91,7 +91,6 @@ from formation_env.baselines.messages import (
     ProtocolConfig,
     ProtocolStats,
     SwitchEvent,
-    has_cycle,
 )
 from formation_env.baselines.robot_protocol import MOVING, WAITING, RobotProtocol, Team
 from formation_env.envs import layout
@@ -213,7 +212,7 @@ class SwitchingProtocol:
             if (row := observations.get(name)) is not None
         ):
             team.step += 1
-            stats.cycle_steps += has_cycle(self.env.assignment)
+            stats.cycle_steps += self.env.has_cycle
             return frozenset()
         env = self.env
         for robot in self._order:
@@ -235,7 +234,7 @@ class SwitchingProtocol:
         waiting = frozenset(r.name for r in self._order if r.state == WAITING)
         self._active = bool(waiting) or any(r.outbox for r in self._order)
         self._hold_leader(self.robots[env.leader].state == WAITING)
-        stats.cycle_steps += has_cycle(env.assignment)
+        stats.cycle_steps += env.has_cycle
         stats.waiting_steps += len(waiting)
         busy = bool(waiting) or self._delivering()
         if busy and self._open_since is None:

@@ -17,7 +17,7 @@ import numpy.typing as npt
 
 from formation_env.envs import layout
 from formation_env.errors import ScenarioError
-from formation_env.graphs.control import ControlGraph, evaluate_control_graph
+from formation_env.graphs.control import ControlGraph, evaluate_control_graph, has_cycle
 from formation_env.graphs.multigraph import MonitoringMultigraph
 from formation_env.world.sensing import SensorGeometry
 
@@ -38,6 +38,7 @@ class ControlState:
         target_or_self: ``(N,)`` target id, own id for the leader.
         offsets: ``(N, 2)`` formation offset of each target from its follower, m.
         legal: Whether every follower has a path to the leader.
+        cyclic: Whether some robots follow each other round (a cycle of targets).
         geometry: Limits of the active sensors.
         static_obs: ``(N, len(OBSERVATION))`` observation columns that depend
             only on the graph (other columns are zero).
@@ -135,6 +136,7 @@ class ControlState:
         want_d, want_b = self.desired[:, 0], self.desired[:, 1]
         self.offsets = np.column_stack([want_d * np.cos(want_b), want_d * np.sin(want_b)])
         self.legal = self.control_graph().legal
+        self.cyclic = has_cycle(self.targets.tolist())
         g = self.geometry
         static = np.zeros((n, len(layout.OBSERVATION)))
         for name, column in (

@@ -151,6 +151,14 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         """Each robot's current ``(target, sensor)`` by name; ``None`` for the leader."""
         return self._graph.assignment()
 
+    @property
+    def has_cycle(self) -> bool:
+        """Whether some robots follow each other round (a cycle of targets, never legal).
+
+        Kept up to date as edges change, so reading it every step costs nothing.
+        """
+        return self._graph.cyclic
+
     def control_graph(self) -> ControlGraph:
         """The current assignment as a costed :class:`ControlGraph` (``legal`` tells if it is)."""
         return self._graph.control_graph()

@@ -39,6 +39,7 @@ __all__ = [
     "ControlGraph",
     "control_graph",
     "evaluate_control_graph",
+    "has_cycle",
     "labels",
     "resolve_robot",
 ]
@@ -318,3 +319,27 @@ def evaluate_control_graph(
     if missing:
         problems.append(f"followers without a usable edge: {', '.join(missing)}")
     return _assemble(mg, lead, "given", chosen, problems)
+
+
+def has_cycle(target: Sequence[int | None]) -> bool:
+    """Whether following the targets leads some robot back to itself (robots following round).
+
+    ``target`` holds each robot's target id, ``None`` or -1 for none. Unlike the
+    ``legal`` flag of a :class:`ControlGraph`, this looks at the targets alone,
+    including edges the multi-graph does not have.
+
+    Example:
+        >>> has_cycle([None, 0, 1]), has_cycle([None, 2, 1]), has_cycle([-1, 0, 0])
+        (False, True, False)
+    """
+    done: set[int] = set()
+    for start in range(len(target)):
+        trail: set[int] = set()
+        v: int | None = start
+        while v is not None and v >= 0 and v not in done:
+            if v in trail:
+                return True
+            trail.add(v)
+            v = target[v]
+        done |= trail
+    return False

@@ -268,3 +268,13 @@ def test_paused_leader_stands_still_and_drives_on_when_released() -> None:
         env.pause_leader(1)
     env.reset(seed=0)
     assert not env.leader_paused
+
+
+def test_has_cycle_follows_the_assignment() -> None:
+    env = formation_env.parallel_env("aibo-diamond")
+    assert not env.has_cycle
+    env.set_target("Ubu", "Poli")
+    env.set_target("Poli", "Ubu")  # Ubu and Poli now follow each other
+    assert env.has_cycle and not env.control_graph().legal
+    env.set_target("Poli", "Gavri")
+    assert not env.has_cycle

@@ -8,6 +8,7 @@ import networkx as nx
 import pytest
 from brute import all_graphs, brute_labels
 from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from strategies import scenarios
 
 from formation_env.errors import NoLegalControlGraphError, ScenarioError
@@ -19,6 +20,7 @@ from formation_env.graphs import (
     monitoring_multigraph,
     select_leader,
 )
+from formation_env.graphs.control import has_cycle
 from formation_env.scenario_io import scenario_from_dict
 
 PROPERTY = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -287,3 +289,14 @@ def test_unknown_leader_is_a_scenario_error():
         control_graph(mg, "Nobody")
     with pytest.raises(ScenarioError, match="objective"):
         control_graph(mg, None, "greedy")  # type: ignore[arg-type]
+
+
+@given(st.lists(st.integers(-1, 6), min_size=1, max_size=7))
+def test_has_cycle_matches_networkx(raw: list[int]) -> None:
+    n = len(raw)
+    target = [t if t < n and t != v else -1 for v, t in enumerate(raw)]
+    graph = nx.DiGraph()
+    graph.add_nodes_from(range(n))
+    graph.add_edges_from((v, t) for v, t in enumerate(target) if t >= 0)
+    assert has_cycle(target) == (not nx.is_directed_acyclic_graph(graph))
+    assert has_cycle([None if t < 0 else t for t in target]) == has_cycle(target)
