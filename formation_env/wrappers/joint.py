@@ -16,6 +16,7 @@ import numpy as np
 from gymnasium import spaces
 
 from formation_env.envs.formation_v0 import FormationEnv
+from formation_env.errors import ScenarioError
 from formation_env.scenario import Scenario
 
 __all__ = ["JointControlEnv"]
@@ -99,8 +100,6 @@ class JointControlEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             ScenarioError: ``action`` does not have shape ``(3 N,)`` or leaves [-1, 1]
                 (field ``action``, or ``actions[name]`` for one robot's part).
         """
-        from formation_env.errors import ScenarioError
-
         flat = np.asarray(action, dtype=np.float64)
         if flat.shape != self.action_space.shape:
             raise ScenarioError(
