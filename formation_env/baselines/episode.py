@@ -43,6 +43,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from formation_env.errors import ScenarioError
+from formation_env.jsonable import json_ready
 
 __all__ = ["METRIC_KEYS", "EpisodeRecorder", "EpisodeResult", "Policy", "run_episode"]
 
@@ -199,39 +200,19 @@ class EpisodeResult:
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-ready dict (NaN metrics become ``None``)."""
-
-        def clean(value: float) -> float | None:
-            return None if math.isnan(value) else value
-
-        return {
-            "seed": self.seed,
-            "steps": self.steps,
-            "finished": self.finished,
-            "leader": self.leader,
-            "metrics": {k: clean(v) for k, v in self.metrics.items()},
-            "per_robot": {
-                name: {k: clean(v) for k, v in values.items()}
-                for name, values in self.per_robot.items()
-            },
-            "final_assignment": {
-                name: None if edge is None else list(edge)
-                for name, edge in self.final_assignment.items()
-            },
-            "switch_events": [_event_json(e) for e in self.events],
-        }
-
-
-def _event_json(event: Any) -> Any:
-    if hasattr(event, "__dataclass_fields__"):
-        return {
-            k: _event_json(getattr(event, k)) for k in event.__dataclass_fields__ if k[0] != "_"
-        }
-    if isinstance(event, Mapping):
-        return {str(k): _event_json(v) for k, v in event.items()}
-    if isinstance(event, list | tuple | set | frozenset):
-        items = sorted(event) if isinstance(event, set | frozenset) else event
-        return [_event_json(v) for v in items]
-    return event
+        result: dict[str, Any] = json_ready(
+            {
+                "seed": self.seed,
+                "steps": self.steps,
+                "finished": self.finished,
+                "leader": self.leader,
+                "metrics": self.metrics,
+                "per_robot": self.per_robot,
+                "final_assignment": self.final_assignment,
+                "switch_events": self.events,
+            }
+        )
+        return result
 
 
 def run_episode(

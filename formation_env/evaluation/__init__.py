@@ -13,7 +13,7 @@
 from __future__ import annotations
 
 from formation_env.evaluation.stats import mean_ci, welch
-from formation_env.evaluation.summary import json_ready, summarise, write_csv
+from formation_env.evaluation.summary import summarise, write_csv
 from formation_env.evaluation.trials import (
     BACKENDS,
     PER_ROBOT_KEYS,
@@ -22,6 +22,7 @@ from formation_env.evaluation.trials import (
     run_trial,
     run_trials,
 )
+from formation_env.jsonable import json_ready
 
 __all__ = [
     "BACKENDS",

@@ -23,8 +23,9 @@ from typing import Any
 from formation_env.baselines import METRIC_KEYS
 from formation_env.errors import ScenarioError
 from formation_env.evaluation.stats import mean_ci, welch
+from formation_env.jsonable import json_ready
 
-__all__ = ["json_ready", "summarise", "write_csv"]
+__all__ = ["summarise", "write_csv"]
 
 Row = Mapping[str, Any]
 
@@ -127,23 +128,6 @@ def _column(rows: Iterable[Row], metric: str) -> list[float]:
         value = row.get(metric)
         values.append(math.nan if value is None or value == "" else float(value))
     return values
-
-
-def json_ready(value: Any) -> Any:
-    """``value`` with NaN and infinities as ``None``, tuples as lists and numpy scalars as Python.
-
-    >>> json_ready({"a": float("nan"), "b": (1, 2.5)})
-    {'a': None, 'b': [1, 2.5]}
-    """
-    if isinstance(value, Mapping):
-        return {k: json_ready(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_ready(v) for v in value]
-    if hasattr(value, "item") and callable(value.item):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def write_csv(rows: Sequence[Row], path: str | os.PathLike[str]) -> Path:
