@@ -14,12 +14,13 @@
 from __future__ import annotations
 
 from formation_env.baselines.controller import ControllerGains, FormationController
-from formation_env.baselines.episode import METRIC_KEYS, EpisodeResult, run_episode
+from formation_env.baselines.episode import LEADER_KEYS, METRIC_KEYS, EpisodeResult, run_episode
 from formation_env.baselines.policy import POLICIES, ScriptedPolicy, make_policy
 from formation_env.baselines.protocol import ProtocolConfig, ProtocolStats, SwitchingProtocol
 from formation_env.baselines.run import run_scripted
 
 __all__ = [
+    "LEADER_KEYS",
     "METRIC_KEYS",
     "POLICIES",
     "ControllerGains",

@@ -28,7 +28,14 @@ key                        unit   meaning
 
 Errors and the formation percentages are over followers (the leader has no
 edge); the thesis measured them for one robot (Shayke), which
-``per_robot`` in :class:`EpisodeResult` gives.
+``per_robot`` in :class:`EpisodeResult` gives. ``per_robot`` also measures
+each robot against the *leader*, whoever it follows, as Section 5.2 measured
+Shayke against Gavri (keys :data:`LEADER_KEYS`): ``leader_distance_error_mm``
+(``|separation to the leader - ideal|``), ``leader_angle_error_deg`` (bearing
+of the leader in the leader's frame against the ideal), ``leader_position_error_mm``
+(distance from the ideal place relative to the leader) and ``leader_offset_x_mm`` /
+``leader_offset_y_mm`` (the mean place relative to the leader, x ahead, y left:
+the points of the average-formation figures 5.6 and 5.10).
 """
 
 from __future__ import annotations
@@ -45,7 +52,14 @@ import numpy as np
 from formation_env.errors import ScenarioError
 from formation_env.jsonable import json_ready
 
-__all__ = ["METRIC_KEYS", "EpisodeRecorder", "EpisodeResult", "Policy", "run_episode"]
+__all__ = [
+    "LEADER_KEYS",
+    "METRIC_KEYS",
+    "EpisodeRecorder",
+    "EpisodeResult",
+    "Policy",
+    "run_episode",
+]
 
 METRIC_KEYS: tuple[str, ...] = (
     "position_error_mm",
@@ -63,6 +77,15 @@ METRIC_KEYS: tuple[str, ...] = (
     "disagreements",
 )
 """The metric keys of every episode, in report order."""
+
+LEADER_KEYS: tuple[str, ...] = (
+    "leader_distance_error_mm",
+    "leader_angle_error_deg",
+    "leader_position_error_mm",
+    "leader_offset_x_mm",
+    "leader_offset_y_mm",
+)
+"""Per-robot measures against the leader (see the module docstring)."""
 
 
 class Policy(Protocol):
@@ -89,18 +112,35 @@ class _Sums:
 
 
 @dataclass
+class _LeaderSums:
+    """Running sums of one robot's place relative to the leader while it is not the leader."""
+
+    steps: int = 0
+    distance: float = 0.0
+    angle: float = 0.0
+    position: float = 0.0
+    x: float = 0.0
+    y: float = 0.0
+
+
+@dataclass
 class EpisodeRecorder:
     """Accumulate an episode's metrics from the env's ``infos``, one step at a time.
 
     Args:
         dt: Seconds per step.
+        formation: Per robot, its formation position ``(x, y)`` in m (as
+            ``env.formation_positions``): the ideal places that the measures
+            against the leader use; ``None`` skips those measures.
     """
 
     dt: float
+    formation: Mapping[str, tuple[float, float]] | None = None
     steps: int = 0
     connected_steps: int = 0
     finished: bool = False
     _robots: dict[str, _Sums] = field(default_factory=dict)
+    _leader: dict[str, _LeaderSums] = field(default_factory=dict)
     _last: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     def record(self, infos: Mapping[str, Mapping[str, Any]]) -> None:
@@ -110,6 +150,8 @@ class EpisodeRecorder:
         self.steps += 1
         team = next(iter(infos.values()))["team"]
         self.connected_steps += bool(team["connected"])
+        if self.formation is not None and "leader" in team:
+            self._record_leader(infos, team["leader"])
         for name, info in infos.items():
             sums = self._robots.setdefault(name, _Sums())
             if info["target"] is None:
@@ -122,6 +164,25 @@ class EpisodeRecorder:
             sums.in_angle += bool(info["in_angle"])
             sums.in_both += bool(info["in_distance"] and info["in_angle"])
         self._last = infos
+
+    def _record_leader(self, infos: Mapping[str, Mapping[str, Any]], leader: str) -> None:
+        """Add each robot's place relative to ``leader`` against its ideal place."""
+        assert self.formation is not None
+        lx, ly = self.formation[leader]
+        for name, info in infos.items():
+            if name == leader:
+                continue
+            x, y = info["leader_offset_m"]
+            fx, fy = self.formation[name]
+            ix, iy = fx - lx, fy - ly
+            sums = self._leader.setdefault(name, _LeaderSums())
+            sums.steps += 1
+            sums.distance += abs(math.hypot(x, y) - math.hypot(ix, iy))
+            turn = math.atan2(-y, -x) - math.atan2(-iy, -ix)
+            sums.angle += abs(math.remainder(turn, math.tau))
+            sums.position += math.hypot(x - ix, y - iy)
+            sums.x += x
+            sums.y += y
 
     def metrics(self, protocol_stats: Any = None) -> dict[str, float]:
         """The metrics so far, keys :data:`METRIC_KEYS`; switch counts from ``protocol_stats``.
@@ -146,8 +207,12 @@ class EpisodeRecorder:
         }
 
     def per_robot(self) -> dict[str, dict[str, float]]:
-        """Per follower: its error means, formation percentages and loss counts."""
-        out = {}
+        """Per follower: its error means, formation percentages and loss counts.
+
+        With a ``formation``, also its :data:`LEADER_KEYS` over the steps it
+        was not the leader.
+        """
+        out: dict[str, dict[str, float]] = {}
         for name, sums in self._robots.items():
             if sums.steps:
                 out[name] = {
@@ -155,6 +220,16 @@ class EpisodeRecorder:
                     "little_losses": float(self._last[name]["little_losses"]),
                     "big_losses": float(self._last[name]["big_losses"]),
                 }
+        for name, lead in self._leader.items():
+            if lead.steps and name in out:
+                k = 1000.0 / lead.steps
+                out[name].update(
+                    leader_distance_error_mm=lead.distance * k,
+                    leader_angle_error_deg=math.degrees(lead.angle / lead.steps),
+                    leader_position_error_mm=lead.position * k,
+                    leader_offset_x_mm=lead.x * k,
+                    leader_offset_y_mm=lead.y * k,
+                )
         return out
 
 
@@ -241,7 +316,11 @@ def run_episode(
         raise ScenarioError("video", "needs an env made with render_mode='rgb_array'")
     observations, infos = env.reset(seed=seed)
     policy.reset()
-    recorder = EpisodeRecorder(env.options.dt)
+    formation = {
+        name: (float(x), float(y))
+        for name, (x, y) in zip(env.possible_agents, env.formation_positions, strict=True)
+    }
+    recorder = EpisodeRecorder(env.options.dt, formation)
     frames: list[np.ndarray] = []
     if video is not None:
         frames.append(env.render())

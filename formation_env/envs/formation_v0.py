@@ -159,6 +159,16 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         """
         return self._graph.cyclic
 
+    @property
+    def formation_positions(self) -> np.ndarray:
+        """``(N, 2)`` the formation's robot positions in m, formation frame (x ahead, y left).
+
+        The ideal place of robot ``i`` relative to the leader ``L`` in the
+        leader's frame is ``formation_positions[i] - formation_positions[L]``.
+        """
+        positions: np.ndarray = self._start.copy()
+        return positions
+
     def control_graph(self) -> ControlGraph:
         """The current assignment as a costed :class:`ControlGraph` (``legal`` tells if it is)."""
         return self._graph.control_graph()
@@ -271,6 +281,7 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self._little = np.zeros(n, dtype=np.int64)
         self._big = np.zeros(n, dtype=np.int64)
         self._last = np.zeros((n, 2))
+        self._detector = np.ones((n, n), dtype=bool)  # per (observer, target): fired last frame
         self._step = 0
         self._leader_paused = False
         self._trail: list[FloatArray] = []
@@ -465,7 +476,13 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
     def _sense(self) -> Readings:
         geometry = self._graph.geometry
-        return sense_unchecked(
+        bursty = self.options.detection.miss_correlation > 0.0
+        if bursty:
+            rows = np.flatnonzero(self._graph.targets >= 0)
+            pairs = (rows, self._graph.targets[rows])
+            previous = np.ones(len(self._pos), dtype=bool)
+            previous[rows] = self._detector[pairs]
+        readings = sense_unchecked(
             self._pos,
             self._head,
             self._pans,
@@ -477,7 +494,11 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             self.options.detection,
             self._rng_sense,
             geometry.body_radius,
+            previous if bursty else None,
         )
+        if bursty:
+            self._detector[pairs] = readings.detector[rows]
+        return readings
 
     def _update_losses(self, readings: Readings) -> None:
         seen = readings.detected
@@ -498,6 +519,7 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             self._graph.follows,
             self._graph.offsets,
             self._graph.desired,
+            leader=self._graph.leader,
             connected=self._graph.legal
             and bool(np.all(self._frames_lost[self._graph.follows] <= opts.big_loss)),
             legal=self._graph.legal,

@@ -34,6 +34,9 @@ class StepMetrics:
         angle_error_rad: ``|bearing - desired bearing|`` in the leader's frame, rad.
         in_distance: Distance error within the tolerance.
         in_angle: Angle error within the tolerance.
+        leader_offset_m: ``(N, 2)`` each robot's place relative to the leader
+            in the leader's frame (x ahead, y to the left), m: what the
+            thesis's average-formation figures plot (Figures 5.6, 5.10).
         connected: The graph is legal and no follower is in a big loss.
         legal: Every follower has a path to the leader.
     """
@@ -43,6 +46,7 @@ class StepMetrics:
     angle_error_rad: FloatArray
     in_distance: BoolArray
     in_angle: BoolArray
+    leader_offset_m: FloatArray
     connected: bool
     legal: bool
 
@@ -55,6 +59,7 @@ def formation_metrics(
     offsets: FloatArray,
     desired: FloatArray,
     *,
+    leader: int,
     connected: bool,
     legal: bool,
     distance_tolerance: float,
@@ -69,6 +74,7 @@ def formation_metrics(
         follows: Whether each robot has a target.
         offsets: ``(N, 2)`` formation offset of each target from its follower, m.
         desired: ``(N, 2)`` desired separation (m) and bearing (rad) of each edge.
+        leader: Index of the leader.
         connected: Team connectivity of this step.
         legal: Whether the control graph is legal.
         distance_tolerance: m.
@@ -79,7 +85,8 @@ def formation_metrics(
     distance = np.hypot(rel[:, 0], rel[:, 1])
     bearing = np.arctan2(rel[:, 1], rel[:, 0]) - lead_heading
     c, s = math.cos(lead_heading), math.sin(lead_heading)
-    miss = positions - (target - offsets @ np.array([[c, s], [-s, c]]))
+    rotation = np.array([[c, s], [-s, c]])
+    miss = positions - (target - offsets @ rotation)
     position_error = np.hypot(miss[:, 0], miss[:, 1])
     distance_error = np.abs(distance - desired[:, 0])
     angle_error = np.abs(wrap_angle(bearing - desired[:, 1]))
@@ -90,6 +97,7 @@ def formation_metrics(
         angle_error_rad=angle_error,
         in_distance=distance_error <= distance_tolerance,
         in_angle=angle_error <= angle_tolerance,
+        leader_offset_m=(positions - positions[leader]) @ rotation.T,
         connected=connected,
         legal=legal,
     )
@@ -119,6 +127,7 @@ def step_infos(
         np.degrees(metrics.angle_error_rad).tolist(),
         metrics.in_distance.tolist(),
         metrics.in_angle.tolist(),
+        metrics.leader_offset_m.tolist(),
         strict=True,
     )
     return {
@@ -135,6 +144,7 @@ def step_infos(
             "angle_error_deg": angle,
             "in_distance": in_distance,
             "in_angle": in_angle,
+            "leader_offset_m": offset,
             "team": team,
         }
         for (
@@ -149,5 +159,6 @@ def step_infos(
             angle,
             in_distance,
             in_angle,
+            offset,
         ) in columns
     }

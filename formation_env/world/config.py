@@ -105,6 +105,14 @@ class DetectionModel:
         distance_noise: Standard deviation of the measured distance, as a
             fraction of the true distance.
         bearing_noise: Standard deviation of the measured bearing, radians.
+        miss_correlation: How much a miss makes the next frame's miss likelier,
+            in [0, 1). 0 draws every frame independently; above 0 the blob
+            detector of each (observer, target) pair is a two-state Markov
+            chain (Gilbert-Elliott) that keeps the per-frame detection
+            probability ``p`` but detects after a miss only with probability
+            ``p (1 - rho)``, so misses come in bursts of mean length
+            ``1 / (p (1 - rho))`` frames, as a colour blob lost against the
+            background stays lost for a while.
     """
 
     base_probability: float = 0.98
@@ -114,8 +122,14 @@ class DetectionModel:
     default_visibility: float = 1.0
     distance_noise: float = 0.03
     bearing_noise: float = math.radians(1.5)
+    miss_correlation: float = 0.0
 
     def __post_init__(self) -> None:
+        _finite("detection", "miss_correlation", self.miss_correlation, low=0.0)
+        if self.miss_correlation >= 1.0:
+            raise ScenarioError(
+                "detection.miss_correlation", f"must be below 1, got {self.miss_correlation!r}"
+            )
         _finite("detection", "base_probability", self.base_probability, low=0.0, high=1.0)
         _finite("detection", "knee", self.knee, low=0.0)
         _finite("detection", "falloff", self.falloff, low=0.0, strict_low=True)

@@ -225,6 +225,10 @@ class Readings:
         visible: In range, in view, in line of sight, the sensor works and
             the robot has a target.
         detected: Visible and detected by this step's draw.
+        detector: Whether the blob detector fired this step, visible or not:
+            the state of its miss-burst chain (see
+            :attr:`~formation_env.world.config.DetectionModel.miss_correlation`),
+            to pass back as ``previous`` next step.
         probability: Detection probability of a visible target (0 elsewhere).
         distance: Measured distance in m; NaN where not detected.
         bearing: Measured bearing from the robot's heading in rad, in
@@ -238,6 +242,7 @@ class Readings:
     line_of_sight: BoolArray
     visible: BoolArray
     detected: BoolArray
+    detector: BoolArray
     probability: FloatArray
     distance: FloatArray
     bearing: FloatArray
@@ -264,13 +269,17 @@ def sense(
     rng: np.random.Generator,
     *,
     radii: FloatArray | None = None,
+    previous: BoolArray | None = None,
 ) -> Readings:
     """Sense every robot's target through its active sensor.
 
     Bearing from the heading is ``wrap(atan2(dy, dx) - heading)``; the target
     is in view when ``wrap(bearing - pan)`` lies in ``[fov_min, fov_max]`` and
     in range when ``range_min <= d <= range_max``. A visible target is detected
-    with probability ``model.probability(d, visibility[target])``; a
+    with probability ``model.probability(d, visibility[target])`` (with a
+    ``model.miss_correlation`` rho above 0 and the detector state of the last
+    frame in ``previous``: ``p (1 - rho) + rho`` after a detection and
+    ``p (1 - rho)`` after a miss, which keeps ``p`` on average); a
     detection measures ``d * (1 + N(0, distance_noise))`` and
     ``wrap(bearing + N(0, bearing_noise))``.
 
@@ -292,6 +301,9 @@ def sense(
         rng: Source of all randomness.
         radii: Body radii for occlusion, shape (N,), m; ``None`` for
             ``geometry.body_radius``.
+        previous: Whether each robot's detector fired last frame for the
+            same target (``Readings.detector``), shape (N,); ``None``: no
+            history (independent draws, as with ``miss_correlation`` 0).
 
     Raises:
         ScenarioError: An argument has the wrong shape or a target index is invalid.
@@ -309,8 +321,9 @@ def sense(
     body = geometry.body_radius if radii is None else _vector(radii, n, "radii")
     index = _check_targets(targets, n)
     walls = _check_segments(segments)
+    last = None if previous is None else _flags(previous, n, "previous")
     return sense_unchecked(
-        points, heading, pan, geometry, index, walls, works, marker, model, rng, body
+        points, heading, pan, geometry, index, walls, works, marker, model, rng, body, last
     )
 
 
@@ -326,6 +339,7 @@ def sense_unchecked(
     model: DetectionModel,
     rng: np.random.Generator,
     radii: FloatArray,
+    previous: BoolArray | None = None,
 ) -> Readings:
     """:func:`sense` without argument checks, for callers whose arrays are known good.
 
@@ -348,12 +362,16 @@ def sense_unchecked(
     clear = _clear(z, v, body, index, has, segments)
     visible = in_range & in_view & clear & working
     excess = np.maximum(true_distance - model.knee, 0.0)
-    probability = (model.base_probability * marker[index]) * np.exp(excess * (-1.0 / model.falloff))
-    probability *= visible
+    chance = (model.base_probability * marker[index]) * np.exp(excess * (-1.0 / model.falloff))
+    probability = chance * visible
 
     draws = rng.random(n)
     noise = rng.standard_normal(2 * n)
-    detected = visible & (draws < probability)
+    rho = model.miss_correlation
+    if rho > 0.0 and previous is not None:
+        chance = chance * (1.0 - rho) + rho * previous
+    detector = draws < chance
+    detected = visible & detector
     distance = np.where(detected, true_distance * (1.0 + model.distance_noise * noise[:n]), np.nan)
     bearing = wrap_angle(true_bearing + model.bearing_noise * noise[n:])
     bearing[~detected] = np.nan
@@ -366,6 +384,7 @@ def sense_unchecked(
         line_of_sight=clear,
         visible=visible,
         detected=detected,
+        detector=detector,
         probability=probability,
         distance=distance,
         bearing=bearing,
