@@ -11,6 +11,10 @@ Subcommands:
 * ``run --policy dynamic --scenario aibo-diamond --course straight-6m
   [--fault SPEC ...] [--message-loss P] [--seed N] [--video out.mp4] [--json]``:
   one episode of a scripted policy, and its metrics.
+* ``evaluate --experiment fixed|switching|courses|heterogeneous|all [--trials 15]
+  [--seed 0] [--workers N] [--backend local|ray] [--ray-address ADDR] [--out results]``:
+  re-run the thesis's experiments and write ``<out>/<experiment>/`` (rows,
+  ``summary.json``, figures, ``report.md``).
 
 ``SCENARIO`` is a scenario file (YAML or JSON) or a preset name. Bad input ends
 with exit status 2 and one line on standard error naming the offending field.
@@ -192,6 +196,25 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate(args: argparse.Namespace) -> int:
+    from formation_env.evaluation.evaluate import evaluate
+
+    reports = evaluate(
+        args.experiment,
+        trials=args.trials,
+        seed=args.seed,
+        workers=args.workers,
+        backend=args.backend,
+        ray_address=args.ray_address,
+        out=args.out,
+        progress=not args.no_progress,
+        figures=not args.no_figures,
+    )
+    for name, report in reports.items():
+        print(f"{name}: wrote {report.parent}/ (report: {report})")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``formation-env``."""
     parser = _Parser(prog=PROG, description="Robust multi-robot formations (thesis tools).")
@@ -261,6 +284,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--json", action="store_true", help="print one JSON object")
     run.set_defaults(func=_run)
+
+    evaluate = sub.add_parser(
+        "evaluate", help="re-run the thesis's experiments and write tables, figures and a report"
+    )
+    evaluate.add_argument(
+        "--experiment",
+        default="all",
+        help="fixed, switching, courses, heterogeneous, a comma-separated list, or all "
+        "(default: all)",
+    )
+    evaluate.add_argument("--trials", type=int, default=15, help="trials per condition")
+    evaluate.add_argument(
+        "--seed", type=int, default=0, help="seed of each condition's first trial"
+    )
+    evaluate.add_argument("--workers", type=int, default=1, help="parallel processes (or Ray CPUs)")
+    evaluate.add_argument("--backend", default="local", help="local or ray (default: local)")
+    evaluate.add_argument("--ray-address", help="join this Ray cluster (default: start one)")
+    evaluate.add_argument("--out", default="results", help="output directory (default: results)")
+    evaluate.add_argument("--no-progress", action="store_true", help="no progress bar")
+    evaluate.add_argument("--no-figures", action="store_true", help="no PNG figures")
+    evaluate.set_defaults(func=_evaluate)
     return parser
 
 

@@ -20,3 +20,6 @@ def test_readme_python_tour_runs(tmp_path, monkeypatch):
     # The scripted-baseline tour: Shayke's stuck head leaves it Ubu only.
     assert namespace["env"].assignment["Shayke"] == ("Ubu", "head")
     assert namespace["result"].metrics["switches"] >= 1
+    # The evaluation tour writes a report.
+    assert namespace["reports"]["switching"].read_text().startswith("# Dynamic switching")
+    assert (tmp_path / "results" / "switching" / "summary.json").exists()

@@ -14,6 +14,7 @@ never followed) still summarises over the others.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterable
 
 import numpy as np
@@ -83,4 +84,8 @@ def welch(a: Iterable[float | None], b: Iterable[float | None]) -> float:
         return math.nan
     if np.ptp(x) == 0.0 and np.ptp(y) == 0.0:
         return math.nan if x[0] == y[0] else 0.0
-    return float(_sp.ttest_ind(x, y, equal_var=False).pvalue)
+    with warnings.catch_warnings():
+        # Nearly equal samples: scipy warns of precision loss and still answers
+        # (a p-value near 1), which is the right reading for the report.
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return float(_sp.ttest_ind(x, y, equal_var=False).pvalue)

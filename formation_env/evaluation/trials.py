@@ -20,10 +20,21 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
-from formation_env.baselines import METRIC_KEYS, run_scripted
+from formation_env.baselines import LEADER_KEYS, METRIC_KEYS, run_scripted
 from formation_env.errors import ScenarioError
+from formation_env.scenario import Scenario
+from formation_env.world.config import DetectionModel
 
-__all__ = ["BACKENDS", "PER_ROBOT_KEYS", "TRIAL_COLUMNS", "Trial", "run_trial", "run_trials"]
+__all__ = [
+    "BACKENDS",
+    "NOISE_MODELS",
+    "PER_ROBOT_KEYS",
+    "TRIAL_COLUMNS",
+    "Trial",
+    "check_backend",
+    "run_trial",
+    "run_trials",
+]
 
 BACKENDS: tuple[str, ...] = ("local", "ray")
 """Values of ``backend`` in :func:`run_trials`."""
@@ -37,8 +48,27 @@ PER_ROBOT_KEYS: tuple[str, ...] = (
     "formation_pct_both",
     "little_losses",
     "big_losses",
+    *LEADER_KEYS,
 )
-"""Per-robot measures copied into a row for the trial's ``focus`` robot."""
+"""Per-robot measures copied into a row for the ``focus`` robot (or every follower)."""
+
+NOISE_MODELS: dict[str, DetectionModel | None] = {
+    "default": None,
+    "blob-bursts": DetectionModel(
+        base_probability=1.0, knee=0.6, falloff=0.3, miss_correlation=0.95
+    ),
+}
+"""Detection models by name (``None``: the env's default).
+
+``blob-bursts`` is the noise of the thesis's AIBOs as Section 5.1 describes
+it: colour-blob detection that is reliable up to 600 mm and fades beyond it
+(every marker equally visible), with misses that come in bursts (each frame's
+miss makes the next one likelier, ``miss_correlation`` 0.95). In the AIBO
+diamond only Shayke's view of the leader (692.8 mm) is past the knee: it
+detects the leader in 73% of frames, in runs of misses 2.7 s long on
+average, and loses it often; every other edge of the diamond and the
+triangle is below 600 mm and never misses by noise (it can still lose its
+target by geometry: out of view, range or sight)."""
 
 TRIAL_COLUMNS: tuple[str, ...] = (
     "condition",
@@ -49,6 +79,7 @@ TRIAL_COLUMNS: tuple[str, ...] = (
     "big_loss",
     "faults",
     "message_loss",
+    "noise",
     "max_cycles",
     "policy_params",
     "focus",
@@ -63,31 +94,39 @@ class Trial:
     Attributes:
         condition: Label of the experimental condition (free text, e.g. ``"loss-11"``).
         policy: Scripted policy name (see :data:`~formation_env.baselines.POLICIES`).
-        scenario: Preset name or scenario file.
+        scenario: Preset name, scenario file or Scenario (the row records its name).
         course: Course name (``None``: the scenario's).
         seed: Seed of the episode.
         big_loss: Big-loss threshold in frames (``None``: the env's default).
         faults: Faults in the syntax of :meth:`~formation_env.world.config.Fault.from_spec`.
         message_loss: Probability that one receiver misses one message.
+        noise: A name of :data:`NOISE_MODELS`.
         max_cycles: Steps before the episode is truncated.
         policy_params: Controller gains and protocol settings as ``(name, value)`` pairs
             (a tuple, so that the trial stays hashable).
         focus: A robot whose per-robot measures get their own columns,
             ``<name lowercased>_<measure>`` (the thesis measured Shayke); NaN
             when the robot has no per-robot measures (the leader, or no such robot).
+        all_robots: Give every follower's per-robot measures their own columns
+            the same way (what the per-robot figures need).
+        labels: Extra ``(column, value)`` pairs that describe the condition
+            (e.g. ``("formation", "triangle")``); they follow ``condition`` in the row.
     """
 
     condition: str
     policy: str
-    scenario: str
+    scenario: str | Scenario
     course: str | None
     seed: int
     big_loss: int | None = None
     faults: tuple[str, ...] = ()
     message_loss: float = 0.0
+    noise: str = "default"
     max_cycles: int = 3000
     policy_params: tuple[tuple[str, Any], ...] = ()
     focus: str | None = None
+    all_robots: bool = False
+    labels: tuple[tuple[str, Any], ...] = ()
 
 
 def run_trial(trial: Trial) -> dict[str, Any]:
@@ -100,12 +139,21 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         The columns :data:`TRIAL_COLUMNS` (``faults`` joined by ``;``,
         ``policy_params`` as sorted JSON), every metric of
         :data:`~formation_env.baselines.METRIC_KEYS`, ``finished``, ``steps``
-        and, with a ``focus``, its :data:`PER_ROBOT_KEYS` columns.
+        and, with a ``focus`` or ``all_robots``, :data:`PER_ROBOT_KEYS` columns.
 
     Raises:
         ScenarioError: A bad setting of the trial, named.
     """
     params = dict(trial.policy_params)
+    if trial.noise not in NOISE_MODELS:
+        raise ScenarioError(
+            "noise", f"must be one of {', '.join(NOISE_MODELS)}, got {trial.noise!r}"
+        )
+    for column, _ in trial.labels:
+        if column in TRIAL_COLUMNS:
+            raise ScenarioError("labels", f"{column!r} is already a column of every row")
+    detection = NOISE_MODELS[trial.noise]
+    options: dict[str, Any] = {} if detection is None else {"detection": detection}
     result = run_scripted(
         trial.policy,
         trial.scenario,
@@ -116,16 +164,20 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         big_loss=trial.big_loss,
         max_cycles=trial.max_cycles,
         policy_params=params or None,
+        **options,
     )
-    row: dict[str, Any] = {
-        "condition": trial.condition,
+    scenario = trial.scenario
+    name = scenario.name if isinstance(scenario, Scenario) else str(scenario)
+    row: dict[str, Any] = {"condition": trial.condition, **dict(trial.labels)}
+    row |= {
         "policy": trial.policy,
-        "scenario": trial.scenario,
+        "scenario": name,
         "course": trial.course,
         "seed": trial.seed,
         "big_loss": trial.big_loss,
         "faults": ";".join(trial.faults),
         "message_loss": trial.message_loss,
+        "noise": trial.noise,
         "max_cycles": trial.max_cycles,
         "policy_params": json.dumps(params, sort_keys=True, default=str),
         "focus": trial.focus,
@@ -134,12 +186,27 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         row[key] = float(result.metrics.get(key, math.nan))
     row["finished"] = bool(result.finished)
     row["steps"] = int(result.steps)
-    if trial.focus is not None:
-        robot = result.per_robot.get(trial.focus, {})
-        prefix = trial.focus.lower()
+    robots = [trial.focus] if trial.focus is not None else []
+    if trial.all_robots:
+        robots += [r for r in result.per_robot if r != trial.focus]
+    for robot_name in robots:
+        robot = result.per_robot.get(robot_name, {})
+        prefix = robot_name.lower()
         for key in PER_ROBOT_KEYS:
             row[f"{prefix}_{key}"] = float(robot.get(key, math.nan))
     return row
+
+
+def check_backend(workers: Any, backend: Any) -> None:
+    """Check the ``workers`` and ``backend`` arguments of :func:`run_trials`.
+
+    Raises:
+        ScenarioError: ``workers`` is not a whole number >= 1 or ``backend`` is unknown.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ScenarioError("workers", f"must be an integer of at least 1, got {workers!r}")
+    if backend not in BACKENDS:
+        raise ScenarioError("backend", f"must be one of {', '.join(BACKENDS)}, got {backend!r}")
 
 
 def run_trials(
@@ -168,10 +235,7 @@ def run_trials(
     Raises:
         ScenarioError: ``workers`` below 1, an unknown ``backend``, or a bad trial.
     """
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ScenarioError("workers", f"must be an integer of at least 1, got {workers!r}")
-    if backend not in BACKENDS:
-        raise ScenarioError("backend", f"must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    check_backend(workers, backend)
     for i, trial in enumerate(trials):
         if not isinstance(trial, Trial):
             raise ScenarioError(f"trials[{i}]", f"must be a Trial, got {type(trial).__name__}")

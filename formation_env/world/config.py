@@ -112,7 +112,9 @@ class DetectionModel:
             probability ``p`` but detects after a miss only with probability
             ``p (1 - rho)``, so misses come in bursts of mean length
             ``1 / (p (1 - rho))`` frames, as a colour blob lost against the
-            background stays lost for a while.
+            background stays lost for a while. In the env every chain starts
+            at a detection (each robot has acquired its target at the start)
+            and keeps its state while its pair is not watched.
     """
 
     base_probability: float = 0.98

@@ -1,0 +1,335 @@
+"""Run experiments and write their results: what ``formation-env evaluate`` does.
+
+For each experiment, :func:`evaluate` runs its trials and writes
+``<out>/<experiment>/``:
+
+* ``trials.csv``: one row per trial, every metric and the seed;
+* ``summary.json``: per condition the mean and 95% interval of every metric
+  (the keys of ``formation-env run --json``, and the per-robot columns), the
+  Welch p-value of every compared pair per stratum and in total, and the
+  verdicts against the thesis;
+* ``figures/*.png``: the analogues of the thesis's figures;
+* ``graphs/`` (``heterogeneous``): each team's control graph as JSON and PNG;
+* ``report.md``: the tables, the figures and the verdicts.
+
+The directory is written under a temporary name and renamed when complete, so
+an interrupted run leaves the previous results intact and nothing half-way.
+``summary.json`` and ``trials.csv`` depend only on the experiment, the trial
+count and the seed, not on the worker count or backend.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from formation_env.baselines import METRIC_KEYS
+from formation_env.errors import ScenarioError
+from formation_env.evaluation.experiments import EXPERIMENTS, experiment
+from formation_env.evaluation.report import means_table, p_table, verdict_table, verdicts
+from formation_env.evaluation.spec import Experiment
+from formation_env.evaluation.summary import summarise, write_csv
+from formation_env.evaluation.trials import PER_ROBOT_KEYS, check_backend, run_trials
+from formation_env.jsonable import json_ready
+
+__all__ = ["evaluate", "experiment_names", "run_experiment"]
+
+_REPORT_METRICS = (
+    "course_time_s",
+    "connected_pct",
+    "formation_pct_both",
+    "position_error_mm",
+    "switches",
+    "disagreements",
+)
+
+
+def experiment_names(spec: str | Sequence[str]) -> list[str]:
+    """Experiment names from ``"all"``, one name, a comma-separated list or a sequence.
+
+    Raises:
+        ScenarioError: An unknown name (field ``experiment``).
+    """
+    names = spec.split(",") if isinstance(spec, str) else list(spec)
+    names = [n.strip() for n in names if n.strip()]
+    if not names:
+        raise ScenarioError("experiment", "names no experiment")
+    if "all" in names:
+        return list(EXPERIMENTS)
+    for name in names:
+        experiment(name)
+    return list(dict.fromkeys(names))
+
+
+def evaluate(
+    experiments: str | Sequence[str] = "all",
+    *,
+    trials: int = 15,
+    seed: int = 0,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
+    out: str | Path = "results",
+    progress: bool = True,
+    figures: bool = True,
+) -> dict[str, Path]:
+    """Run experiments and write each one's results to ``out/<name>/``.
+
+    Args:
+        experiments: ``"all"``, a name of :data:`~.experiments.EXPERIMENTS`,
+            a comma-separated list or a sequence of names.
+        trials: Trials per condition (the thesis ran 15).
+        seed: Seed of each condition's first trial.
+        workers: Processes (or Ray CPUs) running trials.
+        backend: ``"local"`` or ``"ray"`` (see :func:`~.trials.run_trials`).
+        ray_address: A Ray cluster to join (``None``: start a local one).
+        out: Results directory (created if missing).
+        progress: Show a progress bar over trials.
+        figures: Draw the PNG figures (needs matplotlib, the ``viz`` extra).
+
+    Returns:
+        Per experiment, the path of its ``report.md``.
+
+    Raises:
+        ScenarioError: A bad argument, named; nothing is written then.
+    """
+    names = experiment_names(experiments)
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise ScenarioError("trials", f"expected a whole number >= 1, got {trials!r}")
+    check_backend(workers, backend)
+    plans = {name: EXPERIMENTS[name].trials(trials, seed) for name in names}
+    root = Path(out)
+    if root.exists() and not root.is_dir():
+        raise ScenarioError("out", f"{root} exists and is not a directory")
+    root.mkdir(parents=True, exist_ok=True)
+    reports = {}
+    for name in names:
+        started = time.perf_counter()
+        rows = run_trials(plans[name], workers, backend, progress=progress, ray_address=ray_address)
+        elapsed = time.perf_counter() - started
+        reports[name] = run_experiment(
+            EXPERIMENTS[name],
+            rows,
+            root,
+            trials=trials,
+            seed=seed,
+            figures=figures,
+            elapsed=elapsed,
+            workers=workers,
+            backend=backend,
+        )
+    return reports
+
+
+def _metrics(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """METRIC_KEYS, then every per-robot column present in ``rows``, in row order."""
+    extra = dict.fromkeys(
+        c for r in rows for c in r if any(c.endswith(f"_{k}") for k in PER_ROBOT_KEYS)
+    )
+    return [*METRIC_KEYS, *(c for c in extra if c not in METRIC_KEYS)]
+
+
+def run_experiment(
+    spec: Experiment,
+    rows: list[dict[str, Any]],
+    out: Path,
+    *,
+    trials: int,
+    seed: int,
+    figures: bool = True,
+    elapsed: float = math.nan,
+    workers: int = 1,
+    backend: str = "local",
+) -> Path:
+    """Summarise, judge, draw and report ``rows`` of ``spec`` into ``out/<name>/``.
+
+    Returns:
+        The path of ``report.md``.
+    """
+    metrics = _metrics(rows)
+    summary = summarise(rows, by=spec.by, compare=spec.compare, metrics=metrics)
+    found = json_ready(verdicts(rows, spec))
+    final = out / spec.name
+    work = Path(tempfile.mkdtemp(prefix=f".{spec.name}.", suffix=".partial", dir=out))
+    try:
+        write_csv(rows, work / "trials.csv")
+        document = {
+            "experiment": spec.name,
+            "trials_per_condition": trials,
+            "seed": seed,
+            **summary,
+            "verdicts": found,
+        }
+        (work / "summary.json").write_text(json.dumps(document, indent=1) + "\n")
+        drawn: list[tuple[str, str]] = []
+        if figures:
+            drawn = _draw(spec, rows, summary, work / "figures")
+        graphs = ""
+        if spec.graphs:
+            graphs = _graphs(spec, work / "graphs", figures)
+        text = _report(
+            spec, summary, found, drawn, graphs, trials, seed, elapsed, workers, backend, len(rows)
+        )
+        (work / "report.md").write_text(text)
+        if final.exists():
+            shutil.rmtree(final)
+        work.rename(final)
+    finally:
+        if work.exists():
+            shutil.rmtree(work)
+    return final / "report.md"
+
+
+def _draw(
+    spec: Experiment, rows: list[dict[str, Any]], summary: dict[str, Any], folder: Path
+) -> list[tuple[str, str]]:
+    """Draw the experiment's figures; return ``(title, relative path)`` pairs."""
+    from formation_env.evaluation.figures import bar_chart, formation_chart
+    from formation_env.graphs.control import control_graph
+    from formation_env.graphs.multigraph import monitoring_multigraph
+    from formation_env.presets import preset
+
+    folder.mkdir(parents=True, exist_ok=True)
+    drawn = []
+    for bar in spec.bars:
+        if not any(bar.metric in r for r in rows):
+            continue
+        path = folder / f"{bar.stem}.png"
+        bar_chart(
+            summary,
+            bar.metric,
+            path,
+            x=bar.x,
+            hue=spec.compare,
+            title=bar.title,
+            ylabel=bar.ylabel,
+            filter=dict(bar.where) or None,
+        )
+        drawn.append((bar.title, f"figures/{path.name}"))
+    for plot in spec.formations:
+        scenario = preset(plot.scenario)
+        names = scenario.names
+        xy = {r.name: (float(r.position[0]), float(r.position[1])) for r in scenario.robots}
+        lead = control_graph(monitoring_multigraph(scenario)).leader_name
+        ideal = {n: (xy[n][0] - xy[lead][0], xy[n][1] - xy[lead][1]) for n in names}
+        kept = [r for r in rows if all(r.get(c) == v for c, v in plot.where)]
+        path = folder / f"{plot.stem}.png"
+        formation_chart(
+            kept,
+            list(plot.robots or names),
+            ideal,
+            path,
+            by=plot.by,
+            panels=plot.panels,
+            title=plot.title,
+        )
+        drawn.append((plot.title, f"figures/{path.name}"))
+    return drawn
+
+
+def _graphs(spec: Experiment, folder: Path, draw: bool) -> str:
+    """Write the control graphs of ``spec.graphs``; return their Markdown section."""
+    from formation_env.evaluation.report import markdown_table
+    from formation_env.graphs.control import control_graph
+    from formation_env.graphs.export import format_exact
+    from formation_env.graphs.gallery import write_preset_graphs
+    from formation_env.graphs.multigraph import monitoring_multigraph
+    from formation_env.presets import preset
+
+    write_preset_graphs(folder, spec.graphs, draw=draw)
+    lines = ["## Control graphs", ""]
+    targets: dict[str, dict[str, tuple[str, ...]]] = {}
+    for name in spec.graphs:
+        graph = control_graph(monitoring_multigraph(preset(name)))
+        rows = [
+            [
+                e.follower,
+                e.target,
+                e.sensor,
+                format_exact(e.weight),
+                format_exact(e.path_cost),
+                e.hops,
+            ]
+            for e in graph.edges()
+        ]
+        formation, team = name.rsplit("-", 1)
+        targets.setdefault(formation, {})[team] = tuple(str(r[1]) for r in rows)
+        lines += [f"### {name} (leader {graph.leader_name})", ""]
+        if draw:
+            lines += [f"![{name}](graphs/{name}.png)", ""]
+        header = ["follower", "target", "sensor", "weight", "path cost", "hops"]
+        lines += [markdown_table(header, rows), ""]
+    lines += ["### Do sensors change the monitoring rules? (Section 5.3)", ""]
+    for formation, teams in targets.items():
+        distinct = len(set(teams.values()))
+        verdict = "agrees" if distinct > 1 else "does not show it"
+        lines.append(
+            f"- {formation}: {len(teams)} teams ({', '.join(teams)}), {distinct} different "
+            f"target assignments: **{verdict}** (thesis: sensor configurations significantly "
+            "affect the monitoring rules)."
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _report(
+    spec: Experiment,
+    summary: dict[str, Any],
+    found: list[dict[str, Any]],
+    drawn: list[tuple[str, str]],
+    graphs: str,
+    trials: int,
+    seed: int,
+    elapsed: float,
+    workers: int,
+    backend: str,
+    n_rows: int,
+) -> str:
+    tally: dict[str, int] = {}
+    for v in found:
+        tally[v["verdict"]] = tally.get(v["verdict"], 0) + 1
+    focus = (
+        [m for m in summary["groups"][0]["metrics"] if m.startswith("shayke_")]
+        if (summary["groups"])
+        else []
+    )
+    lines = [
+        f"# {spec.title}",
+        "",
+        spec.about,
+        "",
+        f"{n_rows} trials ({trials} per condition, seeds {seed}-{seed + max(trials - 1, 0)}), "
+        f"run in {elapsed:.1f} s with {workers} worker(s), backend {backend}. "
+        "Rows: `trials.csv`; statistics: `summary.json`.",
+        "",
+        "## Against the thesis",
+        "",
+        "Verdict counts: " + ", ".join(f"{k} {n}" for k, n in sorted(tally.items())) + ".",
+        "",
+        verdict_table(found) if found else "(no expectations)",
+        "",
+        "## Means and 95% intervals",
+        "",
+        means_table(summary, [m for m in _REPORT_METRICS]),
+        "",
+    ]
+    if focus:
+        shown = [m for m in focus if any(k in m for k in ("leader_", "position_error", "losses"))]
+        lines += ["Shayke (the robot the thesis measured):", "", means_table(summary, shown), ""]
+    lines += [
+        "## Welch p-values",
+        "",
+        p_table(summary, [m for m in _REPORT_METRICS if m != "disagreements"]),
+        "",
+    ]
+    if drawn:
+        lines += ["## Figures", ""]
+        lines += [f"### {title}\n\n![{title}]({path})\n" for title, path in drawn]
+    if graphs:
+        lines += [graphs]
+    return "\n".join(lines)

@@ -1,0 +1,288 @@
+"""The experiments of thesis Chapter 5, as lists of trials, and what the thesis found in each.
+
+An :class:`~.spec.Experiment` builds its :class:`~formation_env.evaluation.trials.Trial`
+list for a number of trials per condition, says how its rows are grouped and
+compared, which figures show them, and which directions the thesis reported
+(:class:`~.spec.Expectation`), so that the report can say metric by metric whether
+the simulation agrees.
+
+=================  ==========================================================
+``fixed``          Section 5.1: AIBO triangle (Shayke -> Gavri or -> Poli) and
+                   diamond (Shayke -> Gavri, Ubu or Poli), fixed graphs forced
+                   by Shayke's pan table (:mod:`.variants`), straight 6 m course.
+``switching``      Section 5.2: the diamond, ``static`` vs ``dynamic``, big-loss
+                   threshold 4, 20 and 40 frames, ``blob-bursts`` noise.
+``courses``        Beyond the thesis: the ``switching`` comparison on the
+                   ``turns`` and ``obstacles`` courses with ``dynamic-ack`` and
+                   ``centralized`` added and 10% message loss.
+``heterogeneous``  Section 5.3: control graphs of the 7-, 8- and 9-robot teams,
+                   drawn and tabulated, each driven along ``straight-6m``
+                   and ``turns``, fixed graph and switching.
+=================  ==========================================================
+
+Trial ``k`` of every condition has seed ``seed + k``: conditions see the same
+seeds (common random numbers), as the thesis's trials shared one course.
+"""
+
+from __future__ import annotations
+
+from formation_env.errors import ScenarioError
+from formation_env.evaluation.findings import (
+    COURSE_FINDINGS,
+    FIXED_BARS,
+    FIXED_FINDINGS,
+    SWITCHING_BARS,
+    SWITCHING_FINDINGS,
+)
+from formation_env.evaluation.spec import Bar, Expectation, Experiment, FormationPlot
+from formation_env.evaluation.trials import Trial
+from formation_env.evaluation.variants import THESIS_VARIANTS, thesis_variant
+
+__all__ = [
+    "COURSE_POLICIES",
+    "EXPERIMENTS",
+    "HETEROGENEOUS_COURSES",
+    "HETEROGENEOUS_PRESETS",
+    "THRESHOLDS",
+    "experiment",
+]
+
+THRESHOLDS: tuple[int, ...] = (4, 20, 40)
+"""Big-loss thresholds of Section 5.2, frames."""
+
+HETEROGENEOUS_PRESETS: tuple[str, ...] = (
+    "triangle-7-type3",
+    "triangle-7-type4",
+    "square-8-type1",
+    "square-8-type3",
+    "square-8-type4",
+    "square-8-mixed",
+    "stairs-9-type1",
+    "stairs-9-type3",
+    "stairs-9-type4",
+    "stairs-9-mixed",
+)
+"""The teams of Figures 5.16-5.18 (``square-8-type2`` has no legal graph)."""
+
+
+def _fixed(n: int, seed: int) -> list[Trial]:
+    out = []
+    for (formation, target), _ in THESIS_VARIANTS.items():
+        scenario = thesis_variant(formation, target)
+        for k in range(n):
+            out.append(
+                Trial(
+                    f"{formation}/Shayke->{target}",
+                    "static",
+                    scenario,
+                    "straight-6m",
+                    seed + k,
+                    big_loss=11,
+                    noise="blob-bursts",
+                    focus="Shayke",
+                    all_robots=True,
+                    labels=(("formation", formation), ("shayke_target", target)),
+                )
+            )
+    return out
+
+
+def _switching(n: int, seed: int) -> list[Trial]:
+    return [
+        Trial(
+            f"{policy}/{threshold}",
+            policy,
+            "aibo-diamond",
+            "straight-6m",
+            seed + k,
+            big_loss=threshold,
+            noise="blob-bursts",
+            focus="Shayke",
+            all_robots=True,
+        )
+        for threshold in THRESHOLDS
+        for policy in ("static", "dynamic")
+        for k in range(n)
+    ]
+
+
+COURSE_POLICIES: tuple[str, ...] = ("static", "dynamic", "dynamic-ack", "centralized")
+
+
+def _courses(n: int, seed: int) -> list[Trial]:
+    return [
+        Trial(
+            f"{course}/{policy}/{threshold}",
+            policy,
+            "aibo-diamond",
+            course,
+            seed + k,
+            big_loss=threshold,
+            noise="blob-bursts",
+            message_loss=0.1,
+            focus="Shayke",
+        )
+        for course in ("turns", "obstacles")
+        for threshold in THRESHOLDS
+        for policy in COURSE_POLICIES
+        for k in range(n)
+    ]
+
+
+HETEROGENEOUS_COURSES: tuple[str, ...] = ("straight-6m", "turns")
+"""Courses the heterogeneous teams drive."""
+
+
+def _heterogeneous(n: int, seed: int) -> list[Trial]:
+    out = []
+    for name in HETEROGENEOUS_PRESETS:
+        formation, team = name.rsplit("-", 1)
+        for course in HETEROGENEOUS_COURSES:
+            for policy in ("fixed", "dynamic"):
+                out += [
+                    Trial(
+                        f"{name}/{course}/{policy}",
+                        policy,
+                        name,
+                        course,
+                        seed + k,
+                        labels=(("formation", formation), ("team", team)),
+                    )
+                    for k in range(n)
+                ]
+    return out
+
+
+EXPERIMENTS: dict[str, Experiment] = {
+    "fixed": Experiment(
+        "fixed",
+        "Fixed control graphs (thesis Section 5.1)",
+        "The AIBO triangle and diamond on the straight 6 m course under fixed control graphs "
+        "that differ only in Shayke's target, forced by Shayke's pan table "
+        "(`formation_env.evaluation.variants`). Robots wait for a lost target (the `static` "
+        "protocol, big loss 11 frames, little loss 4) as the AIBOs did. Noise `blob-bursts`.",
+        _fixed,
+        ("formation", "shayke_target"),
+        "shayke_target",
+        strata=("formation",),
+        bars=FIXED_BARS,
+        expectations=FIXED_FINDINGS,
+        formations=tuple(
+            FormationPlot(
+                f"fig5_6_{f}_average_formation",
+                f"aibo-{f}",
+                f"Average {f} per control graph (Fig. 5.6)",
+                ("shayke_target",),
+                where=(("formation", f),),
+                robots=("Gavri", "Ubu", "Shayke", "Poli") if f == "diamond" else (),
+            )
+            for f in ("triangle", "diamond")
+        ),
+    ),
+    "switching": Experiment(
+        "switching",
+        "Dynamic switching (thesis Section 5.2)",
+        "The AIBO diamond on the straight 6 m course, leader at a fixed speed, `static` "
+        "(the same graph regenerated after every big loss) against `dynamic` (the thesis's "
+        "switching protocol), big-loss threshold 4, 20 and 40 frames (one frame = one step "
+        "= 0.1 s). Noise `blob-bursts` makes Shayke lose the leader as the AIBOs did.",
+        _switching,
+        ("policy", "big_loss"),
+        "policy",
+        strata=("big_loss",),
+        bars=SWITCHING_BARS,
+        expectations=SWITCHING_FINDINGS,
+        formations=(
+            FormationPlot(
+                "fig5_10_average_formation",
+                "aibo-diamond",
+                "Average diamond, static vs dynamic (Fig. 5.10)",
+                ("policy",),
+                panels="big_loss",
+                robots=("Gavri", "Ubu", "Shayke", "Poli"),
+            ),
+        ),
+    ),
+    "courses": Experiment(
+        "courses",
+        "Switching on courses with turns and obstacles (beyond the thesis)",
+        "The `switching` comparison on the `turns` and `obstacles` courses, with the "
+        "acknowledged (`dynamic-ack`) and coordinator (`centralized`) protocols added and "
+        "10% of messages lost per receiver, so the protocols' differences show.",
+        _courses,
+        ("course", "policy", "big_loss"),
+        "policy",
+        strata=("course", "big_loss"),
+        bars=tuple(
+            Bar(
+                f"{course}_{metric}",
+                metric,
+                f"{title}, {course}",
+                unit,
+                "big_loss",
+                (("course", course),),
+            )
+            for course in ("turns", "obstacles")
+            for metric, title, unit in (
+                ("connected_pct", "Time connected", "%"),
+                ("course_time_s", "Time to complete the course", "s"),
+                ("formation_pct_both", "Formation kept (both)", "% of follower-steps"),
+                ("disagreements", "Switches that left robots disagreeing", "count"),
+            )
+        ),
+        expectations=COURSE_FINDINGS,
+    ),
+    "heterogeneous": Experiment(
+        "heterogeneous",
+        "Heterogeneous teams (thesis Section 5.3)",
+        "The control graphs of the 7-, 8- and 9-robot teams of Figures 5.16-5.18, drawn and "
+        "tabulated, and each team driven along the straight 6 m course and the `turns` course "
+        "with its fixed optimal graph and with dynamic switching (default detection noise). "
+        "The thesis drew these graphs without driving them; the driving is beyond it.",
+        _heterogeneous,
+        ("scenario", "course", "policy"),
+        "policy",
+        strata=("scenario", "course"),
+        bars=tuple(
+            Bar(
+                f"{metric}_{course}",
+                metric,
+                f"{title} per team, {course}",
+                unit,
+                "scenario",
+                (("course", course),),
+            )
+            for course in HETEROGENEOUS_COURSES
+            for metric, title, unit in (
+                ("position_error_mm", "Position error", "mm"),
+                ("connected_pct", "Time connected", "%"),
+                ("formation_pct_both", "Formation kept (both)", "% of follower-steps"),
+            )
+        ),
+        expectations=(
+            Expectation(
+                "connected_pct",
+                "fixed",
+                "dynamic",
+                "higher",
+                "switching keeps a heterogeneous team connected longer (beyond the thesis)",
+                significant=False,
+            ),
+        ),
+        graphs=HETEROGENEOUS_PRESETS,
+    ),
+}
+"""Every experiment by name, in the order ``all`` runs them."""
+
+
+def experiment(name: str) -> Experiment:
+    """The experiment called ``name``.
+
+    Raises:
+        ScenarioError: No such experiment (field ``experiment``).
+    """
+    if name not in EXPERIMENTS:
+        raise ScenarioError(
+            "experiment", f"expected one of {', '.join(EXPERIMENTS)} or all, got {name!r}"
+        )
+    return EXPERIMENTS[name]

@@ -1,0 +1,221 @@
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from formation_env.errors import ScenarioError
+from formation_env.evaluation import summarise
+from formation_env.evaluation.figures import (
+    _bar_data,
+    _mean_offsets,
+    bar_chart,
+    formation_chart,
+    save_figure,
+)
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+ROBOTS = ["Shayke", "Ubu", "Pi"]
+IDEAL = {"Shayke": (0.0, 0.0), "Ubu": (-300.0, 300.0), "Pi": (-300.0, -300.0)}
+
+
+def _assert_png(path: Path) -> None:
+    assert path.read_bytes()[:8] == PNG_SIGNATURE
+    image = pytest.importorskip("matplotlib.image").imread(path)
+    assert image.shape[0] > 0 and image.shape[1] > 0
+
+
+def _assert_no_temporaries(directory: Path) -> None:
+    assert [p.name for p in directory.iterdir() if p.name.startswith(".")] == []
+
+
+def _summary() -> dict[str, Any]:
+    rows = [
+        {"policy": policy, "big_loss": big_loss, "switches": float(v)}
+        for policy, big_loss, values in (
+            ("static", 4, (1, 2, 3)),
+            ("static", 11, (2, 4, 6)),
+            ("dynamic", 4, (4, 5, 6)),
+            ("dynamic", 11, (7, 8, 9)),
+        )
+        for v in values
+    ]
+    return summarise(rows, by=("policy", "big_loss"), compare="policy", metrics=["switches"])
+
+
+def _group(key: dict[str, Any], mean: float | None, low: float | None, high: float | None):
+    stats = {"mean": mean, "ci_low": low, "ci_high": high, "n": 3}
+    return {"key": key, "n": 3, "metrics": {"switches": stats}}
+
+
+def _hand_summary() -> dict[str, Any]:
+    return {
+        "by": ["policy", "course"],
+        "compare": "policy",
+        "confidence": 0.95,
+        "groups": [
+            _group({"policy": "static", "course": "turns"}, 2.0, 1.0, 3.0),
+            _group({"policy": "static", "course": "straight"}, 5.0, 4.0, 6.0),
+            _group({"policy": "dynamic", "course": "straight"}, None, None, None),
+            _group({"policy": "dynamic", "course": "turns"}, 8.0, None, None),
+            _group({"policy": "fixed", "course": "straight"}, 1.0, 0.5, 1.5),
+        ],
+        "comparisons": [],
+    }
+
+
+def test_bar_data_defaults_and_order() -> None:
+    summary = _summary()
+    categories, hues, means, lows, highs = _bar_data(
+        summary, "switches", "big_loss", "policy", None
+    )
+    assert categories == [4, 11]
+    assert hues == ["static", "dynamic"]
+    assert means == [[2.0, 4.0], [5.0, 8.0]]
+    low, high = lows[0][0], highs[0][0]
+    assert low is not None and high is not None
+    assert low < 2.0 < high
+
+
+def test_bar_data_missing_cells_and_none() -> None:
+    categories, hues, means, lows, highs = _bar_data(
+        _hand_summary(), "switches", "course", "policy", None
+    )
+    assert categories == ["turns", "straight"]
+    assert hues == ["static", "dynamic", "fixed"]
+    assert means == [[2.0, 5.0], [8.0, None], [None, 1.0]]
+    assert lows == [[1.0, 4.0], [None, None], [None, 0.5]]
+    assert highs == [[3.0, 6.0], [None, None], [None, 1.5]]
+
+
+def test_bar_data_filter_drops_groups() -> None:
+    categories, hues, means, _, _ = _bar_data(
+        _hand_summary(), "switches", None, "policy", {"course": "turns"}
+    )
+    assert categories == [None]
+    assert hues == ["static", "dynamic"]
+    assert means == [[2.0], [8.0]]
+
+
+def test_bar_data_errors() -> None:
+    summary = _hand_summary()
+    with pytest.raises(ScenarioError, match="filter"):
+        _bar_data(summary, "switches", None, "policy", {"course": "hills"})
+    with pytest.raises(ScenarioError, match="several groups share a bar"):
+        _bar_data(summary, "switches", None, "policy", None)
+    with pytest.raises(ScenarioError, match="nope"):
+        _bar_data(summary, "switches", "nope", "policy", None)
+
+
+def test_bar_chart_writes_png(tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    out = bar_chart(_summary(), "switches", tmp_path / "switches.png", title="Switches")
+    assert out == tmp_path / "switches.png"
+    _assert_png(out)
+    _assert_no_temporaries(tmp_path)
+
+
+def test_bar_chart_hand_summary_with_filter(tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    target = tmp_path / "new" / "dir" / "bars.png"
+    out = bar_chart(_hand_summary(), "switches", target, ylabel="switches (count)")
+    _assert_png(out)
+    out = bar_chart(_hand_summary(), "switches", tmp_path / "turns.png", filter={"course": "turns"})
+    _assert_png(out)
+    _assert_no_temporaries(target.parent)
+    _assert_no_temporaries(tmp_path)
+
+
+def test_bar_chart_missing_metric(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match="time_in_formation") as info:
+        bar_chart(_summary(), "time_in_formation", tmp_path / "x.png")
+    assert info.value.field == "metric"
+    assert not (tmp_path / "x.png").exists()
+
+
+def _offset_row(policy: str, big_loss: int, ubu: tuple[Any, Any], pi: tuple[Any, Any]):
+    return {
+        "policy": policy,
+        "big_loss": big_loss,
+        "ubu_leader_offset_x_mm": ubu[0],
+        "ubu_leader_offset_y_mm": ubu[1],
+        "pi_leader_offset_x_mm": pi[0],
+        "pi_leader_offset_y_mm": pi[1],
+    }
+
+
+def _offset_rows() -> list[dict[str, Any]]:
+    return [
+        _offset_row("static", 4, (-290.0, 310.0), (-310.0, -290.0)),
+        _offset_row("static", 4, (-310.0, math.nan), ("", -310.0)),
+        _offset_row("dynamic", 4, (-300.0, 300.0), (None, None)),
+        _offset_row("static", 11, ("-280", "320"), (-320.0, -280.0)),
+    ]
+
+
+def test_mean_offsets() -> None:
+    out = _mean_offsets(_offset_rows(), ROBOTS, ["policy", "big_loss"])
+    assert list(out) == [("static", 4), ("dynamic", 4), ("static", 11)]
+    static = out["static", 4]
+    assert static["Ubu"] == (-300.0, 310.0)
+    assert static["Pi"] == (-310.0, -300.0)
+    assert all(math.isnan(v) for v in static["Shayke"])
+    assert all(math.isnan(v) for v in out["dynamic", 4]["Pi"])
+    assert out["static", 11]["Ubu"] == (-280.0, 320.0)
+    assert list(_mean_offsets(_offset_rows(), ROBOTS, ["policy"])) == [("static",), ("dynamic",)]
+
+
+def test_mean_offsets_missing_column() -> None:
+    with pytest.raises(ScenarioError, match="course"):
+        _mean_offsets(_offset_rows(), ROBOTS, ["course"])
+
+
+def test_formation_chart_writes_png(tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    target = tmp_path / "formation.png"
+    out = formation_chart(_offset_rows(), ROBOTS, IDEAL, target, by=["policy"], title="Average")
+    _assert_png(out)
+    out = formation_chart(
+        _offset_rows(), ROBOTS, IDEAL, tmp_path / "panels.png", by=["policy"], panels="big_loss"
+    )
+    _assert_png(out)
+    _assert_no_temporaries(tmp_path)
+
+
+def test_formation_chart_errors(tmp_path: Path) -> None:
+    rows = _offset_rows()
+    with pytest.raises(ScenarioError, match="Pi"):
+        formation_chart(rows, ROBOTS, {"Shayke": (0, 0), "Ubu": (1, 1)}, tmp_path / "a.png", by=[])
+    with pytest.raises(ScenarioError, match="leader"):
+        formation_chart(rows, ["Ubu", "Pi"], IDEAL, tmp_path / "a.png", by=["policy"])
+    with pytest.raises(ScenarioError, match="rows"):
+        formation_chart([], ROBOTS, IDEAL, tmp_path / "a.png", by=["policy"])
+
+
+def test_save_figure_atomic(tmp_path: Path) -> None:
+    figure = pytest.importorskip("matplotlib.figure")
+    fig = figure.Figure()
+    fig.add_subplot().plot([0, 1], [1, 0])
+    target = tmp_path / "made" / "fig.png"
+    assert save_figure(fig, target) == target
+    _assert_png(target)
+    target.write_bytes(b"old")
+    save_figure(fig, target)
+    _assert_png(target)
+    with pytest.raises(ValueError):
+        save_figure(fig, tmp_path / "fig.not-a-format")
+    assert list(tmp_path.iterdir()) == [tmp_path / "made"]
+    _assert_no_temporaries(target.parent)
+
+
+def test_missing_matplotlib(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
+    with pytest.raises(ScenarioError, match="formation-env\\[viz\\]"):
+        bar_chart(_summary(), "switches", tmp_path / "x.png")
+    with pytest.raises(ScenarioError, match="matplotlib"):
+        formation_chart(_offset_rows(), ROBOTS, IDEAL, tmp_path / "y.png", by=["policy"])
+    assert list(tmp_path.iterdir()) == []
