@@ -13,6 +13,9 @@ __all__ = ["ENV_IDS", "register_envs"]
 
 ENV_IDS: dict[str, str] = {
     "formation_env/JointControl-v0": "formation_env.wrappers.joint:JointControlEnv",
+    "formation_env/TargetReassignment-v0": (
+        "formation_env.wrappers.target_reassignment:TargetReassignmentEnv"
+    ),
 }
 """Registered id -> entry point."""
 

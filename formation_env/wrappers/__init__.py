@@ -8,11 +8,21 @@ id                                      class
 ======================================  ==========================================
 ``formation_env/JointControl-v0``       :class:`JointControlEnv`: one flat action
                                         drives every robot (centralised control)
+``formation_env/TargetReassignment-v0`` :class:`TargetReassignmentEnv`: choose the
+                                        new target of a robot that lost its own
 ======================================  ==========================================
+
+:class:`ParallelTargetReassignmentEnv` is the decentralised PettingZoo variant
+(each robot chooses its own target); :mod:`~formation_env.wrappers.reassignment`
+holds the decision process both share.
 """
 
 from __future__ import annotations
 
 from formation_env.wrappers.joint import JointControlEnv
+from formation_env.wrappers.target_reassignment import (
+    ParallelTargetReassignmentEnv,
+    TargetReassignmentEnv,
+)
 
-__all__ = ["JointControlEnv"]
+__all__ = ["JointControlEnv", "ParallelTargetReassignmentEnv", "TargetReassignmentEnv"]

@@ -1,0 +1,301 @@
+"""Learned target reassignment as Gymnasium and PettingZoo environments.
+
+:class:`TargetReassignmentEnv` (``formation_env/TargetReassignment-v0``) is
+the centralised, single-agent view: one step is one decision, for whichever
+robot needs a new target (see :mod:`~formation_env.wrappers.reassignment` for
+decision points, slots, features and the reward). Its ``action_masks()`` is
+what sb3-contrib's ``MaskablePPO`` reads.
+
+:class:`ParallelTargetReassignmentEnv` is the decentralised PettingZoo view:
+every robot is an agent with the same spaces (parameter sharing works); at
+each step the robots with a pending decision choose their own target and the
+others can only ``keep`` (the last action). Observations follow PettingZoo's
+masking convention, ``{"observation": ..., "action_mask": ...}``; the team's
+reward goes to every agent.
+
+>>> env = TargetReassignmentEnv("aibo-diamond", max_cycles=600)
+>>> obs, info = env.reset(seed=0)
+>>> obs.shape == env.observation_space.shape, int(env.action_masks().sum()) >= 1
+(True, True)
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import gymnasium
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from formation_env.errors import ScenarioError
+from formation_env.wrappers.reassignment import Reassignment
+
+__all__ = ["ParallelTargetReassignmentEnv", "TargetReassignmentEnv"]
+
+_MAX_EMPTY_EPISODES = 20
+
+# gymnasium.Env declares ``metadata`` an instance attribute (so no ClassVar).
+_METADATA: dict[str, Any] = {"render_modes": []}
+
+
+def _info(process: Reassignment) -> dict[str, Any]:
+    info: dict[str, Any] = {
+        "env_steps": process.steps,
+        "decisions": process.decisions,
+        "switches": process.switches,
+    }
+    if process.pending:
+        info["robot"] = process.names[process.robot]
+        info["periodic"] = process.pending[0][1]
+    if process.done:
+        info["metrics"] = process.metrics()
+        info["finished"] = process.finished
+    return info
+
+
+class TargetReassignmentEnv(gymnasium.Env[npt.NDArray[np.float32], np.int64]):
+    """Choose the new ``(target, sensor)`` of the robot that lost its target (single agent).
+
+    Args:
+        scenario: Preset name, scenario file or Scenario.
+        course: Course name (``None``: the scenario's).
+        render_mode: Not supported yet (``None``).
+        invalid_action: ``"raise"`` (a masked action is an error naming it) or
+            ``"keep"`` (it keeps the current edge, ``info["invalid"]``), for
+            learners and checkers that do not mask (plain PPO, SB3's ``check_env``).
+        **options: Options of :class:`~formation_env.wrappers.reassignment.Reassignment`
+            (``big_loss``, ``noise``, ``decision_interval``, ``max_cycles``, reward
+            weights, and options of ``formation_v0``).
+
+    An episode is one run of the course. When a run ends before its first
+    decision point (nothing to decide), ``reset`` starts the next run with a
+    seed drawn from the env's generator, up to 20 times.
+    """
+
+    metadata = _METADATA
+
+    def __init__(
+        self,
+        scenario: Any = "aibo-diamond",
+        course: Any = None,
+        render_mode: None = None,
+        invalid_action: str = "raise",
+        **options: Any,
+    ) -> None:
+        if render_mode is not None:
+            raise ScenarioError("render_mode", "TargetReassignmentEnv does not render")
+        _check_invalid(invalid_action)
+        self.invalid_action = invalid_action
+        self.process = Reassignment(scenario, course, **options)
+        p = self.process
+        self.action_space = spaces.Discrete(p.num_slots)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (p.observation_size,), np.float32)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
+        """Start a run of the course and return the first decision's observation."""
+        super().reset(seed=seed)
+        p = self.process
+        run_seed = seed
+        for _ in range(_MAX_EMPTY_EPISODES):
+            if run_seed is None:
+                run_seed = int(self.np_random.integers(2**31))
+            p.reset(run_seed)
+            if p.pending:
+                return p.observation(), _info(p)
+            run_seed = int(self.np_random.integers(2**31))
+        raise ScenarioError(
+            "reset", f"{_MAX_EMPTY_EPISODES} runs in a row had no decision point; raise the noise"
+        )
+
+    def step(
+        self, action: Any
+    ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """Apply the choice, run the team to the next decision point; reward accrued on the way."""
+        p = self.process
+        if p.done:
+            raise ScenarioError("step", "the episode is over; call reset()")
+        invalid = False
+        if self.invalid_action == "keep":
+            slot = int(action) if isinstance(action, int | np.integer) else -1
+            invalid = not 0 <= slot < p.num_slots or not bool(p.mask()[slot])
+            action = p.keep if invalid else slot
+        p.apply(action)
+        reward = 0.0 if p.pending else p.advance()
+        obs = p.observation() if p.pending else np.zeros(p.observation_size, np.float32)
+        info = _info(p)
+        if invalid:
+            info["invalid"] = True
+        return obs, float(reward), p.finished, p.truncated, info
+
+    def action_masks(self) -> npt.NDArray[np.bool_]:
+        """Legal actions now (all ``False`` but ``keep`` after the episode)."""
+        p = self.process
+        if not p.pending:
+            out = np.zeros(p.num_slots, dtype=bool)
+            out[p.keep] = True
+            return out
+        return p.mask()
+
+
+class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.int64]):
+    """Every robot chooses its own target at its decision points (PettingZoo parallel API).
+
+    Args:
+        scenario: Preset name, scenario file or Scenario.
+        course: Course name (``None``: the scenario's).
+        invalid_action: ``"raise"`` (a masked action is an error naming it) or
+            ``"keep"`` (it keeps the current edge and counts in
+            ``infos[agent]["invalid"]``), for learners that cannot mask.
+        **options: As :class:`TargetReassignmentEnv`.
+
+    When several robots decide in one step their choices are applied in id
+    order, each checked against the graph the earlier ones left; a choice
+    that an earlier one made illegal keeps the current edge (``conflict``).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "name": "target_reassignment_v0"}
+
+    def __init__(
+        self,
+        scenario: Any = "aibo-diamond",
+        course: Any = None,
+        render_mode: None = None,
+        invalid_action: str = "raise",
+        **options: Any,
+    ) -> None:
+        if render_mode is not None:
+            raise ScenarioError("render_mode", "ParallelTargetReassignmentEnv does not render")
+        _check_invalid(invalid_action)
+        self.invalid_action = invalid_action
+        self.process = Reassignment(scenario, course, **options)
+        p = self.process
+        self.possible_agents = list(p.names)
+        self.agents: list[str] = []
+        self.render_mode = None
+        box = spaces.Box(-np.inf, np.inf, (p.observation_size,), np.float32)
+        mask = spaces.Box(0, 1, (p.num_slots,), np.int8)
+        self.observation_spaces = {
+            a: spaces.Dict({"observation": box, "action_mask": mask}) for a in self.possible_agents
+        }
+        self.action_spaces: dict[str, spaces.Space[Any]] = {
+            a: spaces.Discrete(p.num_slots) for a in self.possible_agents
+        }
+        self._rng = np.random.default_rng()
+
+    def observation_space(self, agent: str) -> spaces.Space[Any]:
+        """The same for every agent."""
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Space[Any]:
+        """The same for every agent."""
+        return self.action_spaces[agent]
+
+    def _deciding(self) -> set[int]:
+        return {v for v, _ in self.process.pending}
+
+    def _observe(self) -> dict[str, dict[str, np.ndarray]]:
+        p = self.process
+        deciding = self._deciding()
+        out: dict[str, dict[str, np.ndarray]] = {}
+        for v, agent in enumerate(self.possible_agents):
+            mask = np.zeros(p.num_slots, dtype=np.int8)
+            mask[p.keep] = 1
+            if v in deciding:
+                mask = p.mask(v).astype(np.int8)
+            out[agent] = {"observation": p.observation(v), "action_mask": mask}
+        return out
+
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, dict[str, Any]]]:
+        """Start a run and return every agent's observation at the first decision point."""
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        p = self.process
+        run_seed = seed
+        for _ in range(_MAX_EMPTY_EPISODES):
+            if run_seed is None:
+                run_seed = int(self._rng.integers(2**31))
+            p.reset(run_seed)
+            if p.pending:
+                break
+            run_seed = int(self._rng.integers(2**31))
+        else:
+            raise ScenarioError(
+                "reset",
+                f"{_MAX_EMPTY_EPISODES} runs in a row had no decision point; raise the noise",
+            )
+        self.agents = list(self.possible_agents)
+        info = _info(p)
+        return self._observe(), {a: dict(info) for a in self.agents}
+
+    def step(
+        self, actions: dict[str, Any]
+    ) -> tuple[
+        dict[str, dict[str, np.ndarray]],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        """Apply the deciding robots' choices and run to the next decision point."""
+        p = self.process
+        if not self.agents:
+            raise ScenarioError("step", "the episode is over; call reset()")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ScenarioError("actions", f"missing an action for {missing[0]!r}")
+        deciding = sorted(self._deciding())
+        flags: dict[str, dict[str, bool]] = {a: {} for a in self.agents}
+        masks = {v: p.mask(v) for v in deciding}
+        for v, agent in enumerate(self.possible_agents):
+            action = actions[agent]
+            allowed = masks[v] if v in masks else _only_keep(p.num_slots, p.keep)
+            slot = int(action) if isinstance(action, int | np.integer) else -1
+            if not 0 <= slot < p.num_slots or not allowed[slot]:
+                if self.invalid_action == "raise":
+                    raise ScenarioError(
+                        f"actions[{agent!r}]",
+                        f"action {action!r} is masked (allowed: "
+                        f"{np.flatnonzero(allowed).tolist()})",
+                    )
+                flags[agent]["invalid"] = True
+                actions = {**actions, agent: p.keep}
+        for v in deciding:
+            agent = self.possible_agents[v]
+            slot = int(actions[agent])
+            if not p.mask(v)[slot]:
+                flags[agent]["conflict"] = True
+                slot = p.keep
+            p.apply(slot, v, check=False)
+            p.decisions += 1
+        p.pending.clear()
+        reward = p.advance()
+        observations = self._observe()
+        info = _info(p)
+        agents = list(self.agents)
+        rewards = dict.fromkeys(agents, float(reward))
+        terminations = dict.fromkeys(agents, p.finished)
+        truncations = dict.fromkeys(agents, p.truncated)
+        infos = {a: {**info, **flags[a]} for a in agents}
+        if p.done:
+            self.agents = []
+        return observations, rewards, terminations, truncations, infos
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+def _check_invalid(value: Any) -> None:
+    if value not in ("raise", "keep"):
+        raise ScenarioError("invalid_action", f"expected 'raise' or 'keep', got {value!r}")
+
+
+def _only_keep(n: int, keep: int) -> npt.NDArray[np.bool_]:
+    out = np.zeros(n, dtype=bool)
+    out[keep] = True
+    return out
