@@ -15,6 +15,12 @@ Subcommands:
   [--seed 0] [--workers N] [--backend local|ray] [--ray-address ADDR] [--out results]``:
   re-run the thesis's experiments and write ``<out>/<experiment>/`` (rows,
   ``summary.json``, figures, ``report.md``).
+* ``train --algo maskable-ppo|ppo|rllib-ppo --scenario aibo-diamond --timesteps N
+  [--out models] [--seed 0] [--big-loss 4] [--param KEY=VALUE]``: train a
+  learned target-reassignment policy (the ``rl`` / ``distributed`` extras).
+* ``compare --policies static,dynamic,random,nearest,models/X [--scenario]
+  [--trials 15] [--out results/compare]``: learned against scripted
+  reassignment on held-out seeds, with the evaluation's statistics.
 
 ``SCENARIO`` is a scenario file (YAML or JSON) or a preset name. Bad input ends
 with exit status 2 and one line on standard error naming the offending field.
@@ -215,6 +221,62 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train(args: argparse.Namespace) -> int:
+    from formation_env.learning import train
+
+    env = {
+        "big_loss": args.big_loss,
+        "noise": args.noise,
+        "decision_interval": args.decision_interval,
+        "max_cycles": args.max_cycles,
+    }
+    folder = train(
+        args.algo,
+        args.scenario,
+        args.course,
+        timesteps=args.timesteps,
+        out=args.out,
+        name=args.name,
+        seed=args.seed,
+        env=env,
+        progress=not args.no_progress,
+        ray_address=args.ray_address,
+        **dict(args.param),
+    )
+    print(f"wrote the model to {folder}/")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from formation_env.evaluation.compare import compare
+
+    try:
+        thresholds = [int(t) for t in args.thresholds.split(",") if t.strip()]
+    except ValueError:
+        raise ScenarioError(
+            "--thresholds", f"expected whole numbers, got {args.thresholds!r}"
+        ) from None
+    report = compare(
+        args.policies.split(","),
+        args.scenario,
+        args.course,
+        trials=args.trials,
+        seed=args.seed,
+        thresholds=thresholds,
+        noise=args.noise,
+        max_cycles=args.max_cycles,
+        focus=args.focus,
+        workers=args.workers,
+        backend=args.backend,
+        ray_address=args.ray_address,
+        out=args.out,
+        progress=not args.no_progress,
+        figures=not args.no_figures,
+    )
+    print(f"wrote {report.parent}/ (report: {report})")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``formation-env``."""
     parser = _Parser(prog=PROG, description="Robust multi-robot formations (thesis tools).")
@@ -305,6 +367,55 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--no-progress", action="store_true", help="no progress bar")
     evaluate.add_argument("--no-figures", action="store_true", help="no PNG figures")
     evaluate.set_defaults(func=_evaluate)
+
+    train = sub.add_parser("train", help="train a learned target-reassignment policy")
+    train.add_argument("--algo", required=True, help="maskable-ppo, ppo or rllib-ppo")
+    train.add_argument("--scenario", default="aibo-diamond", help="preset name or scenario file")
+    train.add_argument("--course", help="course name (default: the scenario's)")
+    train.add_argument("--timesteps", type=int, default=50_000, help="decisions to train on")
+    train.add_argument("--out", default="models", help="parent of the model directory")
+    train.add_argument("--name", help="model directory name (default: ALGO-SCENARIO-SEED)")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--big-loss", type=int, default=4, help="lost frames that make a decision")
+    train.add_argument(
+        "--noise", default="blob-bursts", help="detection noise: default, blob-bursts"
+    )
+    train.add_argument("--decision-interval", type=int, help="also decide every N steps")
+    train.add_argument("--max-cycles", type=int, default=3000, help="env steps per episode")
+    train.add_argument("--ray-address", help="rllib-ppo: join this Ray cluster")
+    train.add_argument("--no-progress", action="store_true", help="no progress bar")
+    train.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        type=_param,
+        metavar="KEY=VALUE",
+        help="algorithm setting, e.g. learning_rate=0.0003 (repeatable)",
+    )
+    train.set_defaults(func=_train)
+
+    compare = sub.add_parser("compare", help="compare learned and scripted reassignment")
+    compare.add_argument(
+        "--policies",
+        required=True,
+        help="comma-separated: scripted policies (static, dynamic, ...), choosers (keep, "
+        "random, nearest, cost) and model directories",
+    )
+    compare.add_argument("--scenario", default="aibo-diamond")
+    compare.add_argument("--course", help="course name (default: the scenario's)")
+    compare.add_argument("--trials", type=int, default=15, help="trials per policy and threshold")
+    compare.add_argument("--seed", type=int, default=1_000_000, help="first held-out seed")
+    compare.add_argument("--thresholds", default="4,20,40", help="big-loss thresholds, frames")
+    compare.add_argument("--noise", default="blob-bursts")
+    compare.add_argument("--max-cycles", type=int, default=3000)
+    compare.add_argument("--focus", help="a robot whose per-robot measures get columns")
+    compare.add_argument("--workers", type=int, default=1)
+    compare.add_argument("--backend", default="local", help="local or ray")
+    compare.add_argument("--ray-address")
+    compare.add_argument("--out", default="results/compare")
+    compare.add_argument("--no-progress", action="store_true")
+    compare.add_argument("--no-figures", action="store_true")
+    compare.set_defaults(func=_compare)
     return parser
 
 

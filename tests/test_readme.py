@@ -23,3 +23,5 @@ def test_readme_python_tour_runs(tmp_path, monkeypatch):
     # The evaluation tour writes a report.
     assert namespace["reports"]["switching"].read_text().startswith("# Dynamic switching")
     assert (tmp_path / "results" / "switching" / "summary.json").exists()
+    # The learned-reassignment tour takes one legal decision.
+    assert namespace["info"]["decisions"] == 1

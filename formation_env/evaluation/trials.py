@@ -15,7 +15,7 @@ import importlib
 import json
 import math
 import multiprocessing
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -32,6 +32,7 @@ __all__ = [
     "TRIAL_COLUMNS",
     "Trial",
     "check_backend",
+    "map_rows",
     "run_trial",
     "run_trials",
 ]
@@ -222,16 +223,38 @@ def run_trials(
     for i, trial in enumerate(trials):
         if not isinstance(trial, Trial):
             raise ScenarioError(f"trials[{i}]", f"must be a Trial, got {type(trial).__name__}")
-    trials = list(trials)
-    if not trials:
+    return map_rows(run_trial, list(trials), workers, backend, progress, ray_address=ray_address)
+
+
+def map_rows(
+    function: Callable[[Any], dict[str, Any]],
+    items: Sequence[Any],
+    workers: int = 1,
+    backend: str = "local",
+    progress: bool = True,
+    *,
+    ray_address: str | None = None,
+) -> list[dict[str, Any]]:
+    """``[function(item) for item in items]``, serially, in spawned processes or as Ray tasks.
+
+    What :func:`run_trials` does for :func:`run_trial`, for any picklable,
+    module-level ``function`` whose result depends only on its item (so the
+    rows are the same whatever ``workers`` and ``backend``).
+
+    Raises:
+        ScenarioError: ``workers`` below 1 or an unknown ``backend``.
+    """
+    check_backend(workers, backend)
+    items = list(items)
+    if not items:
         return []
     if backend == "ray":
-        return _run_ray(trials, workers, progress, ray_address)
+        return _run_ray(function, items, workers, progress, ray_address)
     if workers == 1:
-        return list(_progress(map(run_trial, trials), len(trials), progress))
+        return list(_progress(map(function, items), len(items), progress))
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(trials)), mp_context=context) as pool:
-        return list(_progress(pool.map(run_trial, trials), len(trials), progress))
+    with ProcessPoolExecutor(max_workers=min(workers, len(items)), mp_context=context) as pool:
+        return list(_progress(pool.map(function, items), len(items), progress))
 
 
 def _progress(rows: Iterator[dict[str, Any]], total: int, show: bool) -> Iterator[dict[str, Any]]:
@@ -248,17 +271,21 @@ def _tqdm() -> Any:
 
 
 def _run_ray(
-    trials: list[Trial], workers: int, progress: bool, address: str | None
+    function: Callable[[Any], dict[str, Any]],
+    items: list[Any],
+    workers: int,
+    progress: bool,
+    address: str | None,
 ) -> list[dict[str, Any]]:
-    """Run ``trials`` as Ray tasks and gather their rows in order."""
+    """Run ``function`` on ``items`` as Ray tasks and gather the rows in order."""
     ray: Any = importlib.import_module("ray")
     if not ray.is_initialized():
         if address is None:
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
         else:
             ray.init(address=address)
-    remote = ray.remote(num_cpus=1)(run_trial)
-    refs = [remote.remote(trial) for trial in trials]
+    remote = ray.remote(num_cpus=1)(function)
+    refs = [remote.remote(item) for item in items]
     if progress:
         with _tqdm()(total=len(refs), desc="trials", unit="trial") as bar:
             pending = list(refs)

@@ -55,7 +55,7 @@ from formation_env.graphs.switching import (
 from formation_env.world.noise import noise_model
 from formation_env.world.sensing import SensorGeometry
 
-__all__ = ["CHOOSERS", "ROBOT_FEATURES", "SLOT_FEATURES", "Reassignment", "choose"]
+__all__ = ["CHOOSERS", "ROBOT_FEATURES", "SLOT_FEATURES", "Reassignment", "as_slot", "choose"]
 
 SLOT_FEATURES: tuple[str, ...] = (
     "legal",  # 1 when the slot is an allowed action
@@ -310,9 +310,10 @@ class Reassignment:
         """
         deciding = robot is None
         v = self.robot if robot is None else int(robot)
-        if isinstance(slot, bool) or not isinstance(slot, int | np.integer):
+        index = as_slot(slot)
+        if index is None:
             raise ScenarioError("action", f"expected a whole number, got {slot!r}")
-        slot = int(slot)
+        slot = index
         if not 0 <= slot < self.num_slots:
             raise ScenarioError("action", f"must be in [0, {self.num_slots}), got {slot}")
         if check and not self.mask(v)[slot]:
@@ -336,7 +337,7 @@ class Reassignment:
     def observation(self, robot: int | None = None) -> npt.NDArray[np.float32]:
         """The features of ``robot`` (default: the deciding one), flat float32."""
         v = self.robot if robot is None else robot
-        interval = bool(self.pending and self.pending[0][0] == v and self.pending[0][1])
+        interval = next((periodic for u, periodic in self.pending if u == v), False)
         rows = np.zeros((self.num_slots, len(SLOT_FEATURES)))
         legal = self.mask(v)
         rows[:, _F["legal"]] = legal
@@ -423,6 +424,19 @@ class Reassignment:
     def per_robot(self) -> dict[str, dict[str, float]]:
         """Per-robot measures of the episode, as ``EpisodeResult.per_robot``."""
         return self.recorder.per_robot()
+
+
+def as_slot(action: Any) -> int | None:
+    """``action`` as a slot index, or ``None`` when it is not one.
+
+    A whole number, or a NumPy integer array of one element (what a
+    single-observation ``predict`` returns).
+    """
+    if isinstance(action, np.ndarray) and action.size == 1 and action.dtype.kind in "iu":
+        return int(action.reshape(()))
+    if isinstance(action, bool) or not isinstance(action, int | np.integer):
+        return None
+    return int(action)
 
 
 def _sensor_limits(

@@ -30,7 +30,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from formation_env.errors import ScenarioError
-from formation_env.wrappers.reassignment import Reassignment
+from formation_env.wrappers.reassignment import Reassignment, as_slot
 
 __all__ = ["ParallelTargetReassignmentEnv", "TargetReassignmentEnv"]
 
@@ -64,12 +64,15 @@ class TargetReassignmentEnv(gymnasium.Env[npt.NDArray[np.float32], np.int64]):
         render_mode: Not supported yet (``None``).
         invalid_action: ``"raise"`` (a masked action is an error naming it) or
             ``"keep"`` (it keeps the current edge, ``info["invalid"]``), for
-            learners and checkers that do not mask (plain PPO, SB3's ``check_env``).
+            learners and checkers that do not mask (plain PPO; the ``check_env`` of
+            Gymnasium and of SB3, which step with unmasked samples).
         **options: Options of :class:`~formation_env.wrappers.reassignment.Reassignment`
             (``big_loss``, ``noise``, ``decision_interval``, ``max_cycles``, reward
             weights, and options of ``formation_v0``).
 
-    An episode is one run of the course. When a run ends before its first
+    An episode is one run of the course; the reward of the env steps before
+    the first decision point is paid with the first step's, so an episode's
+    return is the reward of all its env steps. When a run ends before its first
     decision point (nothing to decide), ``reset`` starts the next run with a
     seed drawn from the env's generator, up to 20 times.
     """
@@ -89,6 +92,7 @@ class TargetReassignmentEnv(gymnasium.Env[npt.NDArray[np.float32], np.int64]):
         _check_invalid(invalid_action)
         self.invalid_action = invalid_action
         self.process = Reassignment(scenario, course, **options)
+        self._carry = 0.0
         p = self.process
         self.action_space = spaces.Discrete(p.num_slots)
         self.observation_space = spaces.Box(-np.inf, np.inf, (p.observation_size,), np.float32)
@@ -103,7 +107,7 @@ class TargetReassignmentEnv(gymnasium.Env[npt.NDArray[np.float32], np.int64]):
         for _ in range(_MAX_EMPTY_EPISODES):
             if run_seed is None:
                 run_seed = int(self.np_random.integers(2**31))
-            p.reset(run_seed)
+            self._carry = p.reset(run_seed)
             if p.pending:
                 return p.observation(), _info(p)
             run_seed = int(self.np_random.integers(2**31))
@@ -120,11 +124,13 @@ class TargetReassignmentEnv(gymnasium.Env[npt.NDArray[np.float32], np.int64]):
             raise ScenarioError("step", "the episode is over; call reset()")
         invalid = False
         if self.invalid_action == "keep":
-            slot = int(action) if isinstance(action, int | np.integer) else -1
+            index = as_slot(action)
+            slot = -1 if index is None else index
             invalid = not 0 <= slot < p.num_slots or not bool(p.mask()[slot])
             action = p.keep if invalid else slot
         p.apply(action)
-        reward = 0.0 if p.pending else p.advance()
+        reward = self._carry + (0.0 if p.pending else p.advance())
+        self._carry = 0.0
         obs = p.observation() if p.pending else np.zeros(p.observation_size, np.float32)
         info = _info(p)
         if invalid:
@@ -172,6 +178,7 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         _check_invalid(invalid_action)
         self.invalid_action = invalid_action
         self.process = Reassignment(scenario, course, **options)
+        self._carry = 0.0
         p = self.process
         self.possible_agents = list(p.names)
         self.agents: list[str] = []
@@ -220,7 +227,7 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         for _ in range(_MAX_EMPTY_EPISODES):
             if run_seed is None:
                 run_seed = int(self._rng.integers(2**31))
-            p.reset(run_seed)
+            self._carry = p.reset(run_seed)
             if p.pending:
                 break
             run_seed = int(self._rng.integers(2**31))
@@ -255,7 +262,8 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         for v, agent in enumerate(self.possible_agents):
             action = actions[agent]
             allowed = masks[v] if v in masks else _only_keep(p.num_slots, p.keep)
-            slot = int(action) if isinstance(action, int | np.integer) else -1
+            index = as_slot(action)
+            slot = -1 if index is None else index
             if not 0 <= slot < p.num_slots or not allowed[slot]:
                 if self.invalid_action == "raise":
                     raise ScenarioError(
@@ -274,7 +282,8 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
             p.apply(slot, v, check=False)
             p.decisions += 1
         p.pending.clear()
-        reward = p.advance()
+        reward = self._carry + p.advance()
+        self._carry = 0.0
         observations = self._observe()
         info = _info(p)
         agents = list(self.agents)

@@ -1,0 +1,292 @@
+"""Compare learned and scripted target reassignment: what ``formation-env compare`` does.
+
+Each policy runs the same held-out seeds under the conditions of the
+evaluation's ``switching`` experiment (noise ``blob-bursts``, big-loss
+threshold 4, 20 and 40 frames) and is scored with the same metrics, 95%
+intervals and Welch tests; ``summary.json`` has the evaluation's format (the
+same metric keys), so one tool reads both.
+
+A policy is one of
+
+* a scripted baseline of :data:`~formation_env.baselines.POLICIES` (``static``,
+  ``dynamic``, ...): the thesis's distributed protocol, team stops and waits;
+* a chooser of :data:`~formation_env.wrappers.reassignment.CHOOSERS`
+  (``keep``, ``random``, ``nearest``, ``cost``): the reassignment wrapper's
+  mechanics (centralised, instantaneous, nobody waits), a scripted choice;
+* a model directory written by :func:`formation_env.learning.train`: the same
+  mechanics, the learned choice.
+
+``cost`` is the thesis's choice under the wrapper's mechanics, so comparing a
+model with ``cost`` isolates the choice, and with ``dynamic`` the whole method.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from formation_env.baselines import METRIC_KEYS, POLICIES
+from formation_env.errors import ScenarioError
+from formation_env.evaluation.experiments import THRESHOLDS
+from formation_env.evaluation.report import markdown_table, means_table, p_table
+from formation_env.evaluation.summary import summarise, write_csv
+from formation_env.evaluation.trials import (
+    PER_ROBOT_KEYS,
+    Trial,
+    check_backend,
+    map_rows,
+    run_trial,
+)
+
+__all__ = ["HELD_OUT_SEED", "CompareTrial", "compare", "run_compare_trial"]
+
+HELD_OUT_SEED = 1_000_000
+"""First seed of the comparison (training draws its episode seeds from its own generator)."""
+
+_CHOOSERS = ("keep", "random", "nearest", "cost")
+
+
+@dataclass(frozen=True)
+class CompareTrial:
+    """One episode of the comparison.
+
+    Attributes:
+        policy: Scripted policy, chooser name or model directory.
+        scenario: Preset name or scenario file.
+        course: Course name (``None``: the scenario's).
+        seed: Episode seed.
+        big_loss: Big-loss threshold, frames.
+        noise: Detection-noise name.
+        max_cycles: Env steps before truncation.
+        focus: Robot whose per-robot measures get columns (``None``: none).
+    """
+
+    policy: str
+    scenario: str
+    course: str | None
+    seed: int
+    big_loss: int
+    noise: str = "blob-bursts"
+    max_cycles: int = 3000
+    focus: str | None = None
+
+
+def _kind(policy: str) -> str:
+    if policy in POLICIES:
+        return "scripted"
+    if policy in _CHOOSERS:
+        return "chooser"
+    if (Path(policy) / "config.json").is_file():
+        return "model"
+    raise ScenarioError(
+        "policies",
+        f"{policy!r} is not a scripted policy ({', '.join(POLICIES)}), a chooser "
+        f"({', '.join(_CHOOSERS)}) or a model directory",
+    )
+
+
+def run_compare_trial(trial: CompareTrial) -> dict[str, Any]:
+    """Run one comparison episode and flatten it into a row (the evaluation's columns)."""
+    kind = _kind(trial.policy)
+    if kind == "scripted":
+        row = run_trial(
+            Trial(
+                f"{trial.policy}/{trial.big_loss}",
+                trial.policy,
+                trial.scenario,
+                trial.course,
+                trial.seed,
+                big_loss=trial.big_loss,
+                noise=trial.noise,
+                max_cycles=trial.max_cycles,
+                focus=trial.focus,
+            )
+        )
+        return {"kind": kind, **row}
+    from formation_env.wrappers.reassignment import Reassignment, choose
+
+    process = Reassignment(
+        trial.scenario,
+        trial.course,
+        big_loss=trial.big_loss,
+        noise=trial.noise,
+        max_cycles=trial.max_cycles,
+    )
+    learned: Any = None
+    if kind == "model":
+        from formation_env.learning import load_policy
+
+        learned = load_policy(trial.policy)
+        if learned.config.scenario != str(trial.scenario):
+            raise ScenarioError(
+                "policies",
+                f"model {trial.policy} was trained on {learned.config.scenario}, "
+                f"not {trial.scenario}",
+            )
+    rng = np.random.default_rng(trial.seed)
+    process.reset(trial.seed)
+    while not process.done:
+        if learned is not None:
+            slot = learned.choose(process.observation(), process.mask())
+        else:
+            slot = choose(trial.policy, process, rng)
+        process.apply(slot)
+        process.advance()
+    metrics = process.metrics()
+    row = {
+        "kind": kind,
+        "condition": f"{trial.policy}/{trial.big_loss}",
+        "policy": trial.policy,
+        "scenario": str(trial.scenario),
+        "course": trial.course,
+        "seed": trial.seed,
+        "big_loss": trial.big_loss,
+        "noise": trial.noise,
+        "max_cycles": trial.max_cycles,
+        **{key: float(metrics.get(key, math.nan)) for key in METRIC_KEYS},
+        "finished": bool(process.finished),
+        "steps": int(process.steps),
+    }
+    if trial.focus is not None:
+        robot = process.per_robot().get(trial.focus, {})
+        for key in PER_ROBOT_KEYS:
+            row[f"{trial.focus.lower()}_{key}"] = float(robot.get(key, math.nan))
+    return row
+
+
+def compare(
+    policies: Sequence[str],
+    scenario: str = "aibo-diamond",
+    course: str | None = None,
+    *,
+    trials: int = 15,
+    seed: int = HELD_OUT_SEED,
+    thresholds: Sequence[int] = THRESHOLDS,
+    noise: str = "blob-bursts",
+    max_cycles: int = 3000,
+    focus: str | None = None,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
+    out: str | Path = "results/compare",
+    progress: bool = True,
+    figures: bool = True,
+) -> Path:
+    """Run every policy on the same seeds and thresholds; write rows, summary, figures, report.
+
+    Returns:
+        The path of ``report.md`` in ``out``.
+
+    Raises:
+        ScenarioError: A bad argument (an unknown policy, no trials, ...), named;
+            nothing is written then.
+    """
+    policies = [p.strip() for p in policies if p.strip()]
+    if not policies:
+        raise ScenarioError("policies", "names no policy")
+    for policy in policies:
+        _kind(policy)
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise ScenarioError("trials", f"expected a whole number >= 1, got {trials!r}")
+    check_backend(workers, backend)
+    plan = [
+        CompareTrial(p, scenario, course, seed + k, b, noise, max_cycles, focus)
+        for b in thresholds
+        for p in policies
+        for k in range(trials)
+    ]
+    rows = map_rows(run_compare_trial, plan, workers, backend, progress, ray_address=ray_address)
+    prefix = f"{focus.lower()}_" if focus else None
+    extra = dict.fromkeys(c for r in rows for c in r if prefix and c.startswith(prefix))
+    metrics = [*METRIC_KEYS, *extra]
+    summary = summarise(rows, by=("policy", "big_loss"), compare="policy", metrics=metrics)
+    root = Path(out)
+    root.parent.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=f".{root.name}.", suffix=".partial", dir=root.parent))
+    try:
+        write_csv(rows, work / "trials.csv")
+        document = {
+            "comparison": policies,
+            "scenario": scenario,
+            "course": course,
+            "trials_per_condition": trials,
+            "seed": seed,
+            **summary,
+        }
+        (work / "summary.json").write_text(json.dumps(document, indent=1) + "\n")
+        drawn = _figures(summary, work / "figures") if figures else []
+        (work / "report.md").write_text(
+            _report(policies, scenario, course, trials, seed, summary, drawn)
+        )
+        if root.exists():
+            shutil.rmtree(root)
+        work.rename(root)
+    finally:
+        if work.exists():
+            shutil.rmtree(work)
+    return root / "report.md"
+
+
+_SHOWN = ("connected_pct", "formation_pct_both", "course_time_s", "position_error_mm", "switches")
+
+
+def _figures(summary: dict[str, Any], folder: Path) -> list[tuple[str, str]]:
+    from formation_env.evaluation.figures import bar_chart
+
+    folder.mkdir(parents=True, exist_ok=True)
+    titles = {
+        "connected_pct": ("Time connected", "%"),
+        "formation_pct_both": ("Formation kept (both)", "% of follower-steps"),
+        "course_time_s": ("Time to complete the course", "s"),
+    }
+    drawn = []
+    for metric, (title, unit) in titles.items():
+        path = folder / f"{metric}.png"
+        bar_chart(summary, metric, path, x="big_loss", hue="policy", title=title, ylabel=unit)
+        drawn.append((title, f"figures/{path.name}"))
+    return drawn
+
+
+def _report(
+    policies: list[str],
+    scenario: str,
+    course: str | None,
+    trials: int,
+    seed: int,
+    summary: dict[str, Any],
+    drawn: list[tuple[str, str]],
+) -> str:
+    pooled = [c for c in summary["comparisons"] if not c["within"]]
+    thresholds = sorted({g["key"]["big_loss"] for g in summary["groups"]})
+    rows = [[f"{c['a']} vs {c['b']}", *(c["p"].get(m) for m in _SHOWN)] for c in pooled]
+    lines = [
+        "# Learned vs scripted target reassignment",
+        "",
+        f"Policies {', '.join(policies)} on {scenario} / {course or 'default course'}, "
+        f"noise blob-bursts, thresholds {thresholds}, "
+        f"{trials} trials each on seeds {seed}-{seed + trials - 1} (held out from training).",
+        "",
+        "## Means and 95% intervals",
+        "",
+        means_table(summary, list(_SHOWN)),
+        "",
+        "## Welch p-values, all thresholds pooled",
+        "",
+        markdown_table(["pair", *_SHOWN], rows),
+        "",
+        "## Welch p-values per threshold",
+        "",
+        p_table(summary, list(_SHOWN)),
+        "",
+    ]
+    for title, path in drawn:
+        lines += [f"### {title}", "", f"![{title}]({path})", ""]
+    return "\n".join(lines)

@@ -1,0 +1,196 @@
+"""Training and loading learned target-reassignment policies (extras ``rl``, ``distributed``).
+
+:func:`train` trains one of :data:`ALGOS` on the reassignment wrappers of
+:mod:`formation_env.wrappers.target_reassignment` and writes a model
+directory; :func:`load_policy` reads one back as a :class:`LearnedPolicy`
+that picks a slot from an observation and a mask, which is what
+``formation-env compare`` runs.
+
+======================  ========================================================
+``maskable-ppo``        sb3-contrib ``MaskablePPO`` on the single-agent
+                        ``TargetReassignmentEnv`` (masks from ``action_masks()``)
+``ppo``                 stable-baselines3 ``PPO`` with one policy shared by every
+                        robot of ``ParallelTargetReassignmentEnv`` (a VecEnv with
+                        one slot per robot); masked choices keep the edge
+``rllib-ppo``           Ray RLlib multi-agent PPO, one shared policy, on the
+                        parallel variant, on a local Ray instance or a cluster
+======================  ========================================================
+
+A model directory holds the model files and ``config.json``::
+
+    {"algo": "maskable-ppo", "scenario": "aibo-diamond", "course": null,
+     "env": {"big_loss": 4, "noise": "blob-bursts", "decision_interval": null,
+             "max_cycles": 3000},
+     "timesteps": 50000, "seed": 0, "train_time_s": 812.4}
+
+Everything here imports torch, stable-baselines3 or Ray lazily, on first use.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from formation_env.errors import ScenarioError
+
+__all__ = [
+    "ALGOS",
+    "DEFAULT_ENV",
+    "LearnedPolicy",
+    "TrainConfig",
+    "load_policy",
+    "read_config",
+    "train",
+]
+
+ALGOS: tuple[str, ...] = ("maskable-ppo", "ppo", "rllib-ppo")
+"""Algorithms of :func:`train`."""
+
+DEFAULT_ENV: dict[str, Any] = {
+    "big_loss": 4,
+    "noise": "blob-bursts",
+    "decision_interval": None,
+    "max_cycles": 3000,
+}
+"""Settings of the reassignment process used for training unless given: the
+conditions of the evaluation's ``switching`` experiment at its noisiest
+threshold (4 frames)."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """What a model was trained on; stored as ``config.json`` beside the model.
+
+    Attributes:
+        algo: One of :data:`ALGOS`.
+        scenario: Preset name or scenario file.
+        course: Course name (``None``: the scenario's).
+        env: Options of :class:`~formation_env.wrappers.reassignment.Reassignment`.
+        timesteps: Decisions (env steps of the wrapper) trained on.
+        seed: Training seed.
+        train_time_s: Wall-clock training time, s.
+    """
+
+    algo: str
+    scenario: str
+    course: str | None = None
+    env: Mapping[str, Any] = field(default_factory=lambda: dict(DEFAULT_ENV))
+    timesteps: int = 0
+    seed: int = 0
+    train_time_s: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready dict."""
+        return {
+            "algo": self.algo,
+            "scenario": self.scenario,
+            "course": self.course,
+            "env": dict(self.env),
+            "timesteps": self.timesteps,
+            "seed": self.seed,
+            "train_time_s": self.train_time_s,
+        }
+
+
+class LearnedPolicy(Protocol):
+    """A trained chooser: the slot to take for one robot's observation and mask."""
+
+    config: TrainConfig
+
+    def choose(self, observation: npt.NDArray[np.float32], mask: npt.NDArray[np.bool_]) -> int:
+        """The slot (deterministic: the most likely legal one)."""
+
+
+def read_config(path: str | Path) -> TrainConfig:
+    """The :class:`TrainConfig` of the model directory ``path``.
+
+    Raises:
+        ScenarioError: No such directory or no valid ``config.json`` (field ``model``).
+    """
+    folder = Path(path)
+    file = folder / "config.json"
+    if not file.is_file():
+        raise ScenarioError("model", f"{folder} is not a model directory (no config.json)")
+    try:
+        data = json.loads(file.read_text())
+        config = TrainConfig(**data)
+    except (ValueError, TypeError) as error:
+        raise ScenarioError("model", f"{file}: {error}") from None
+    if config.algo not in ALGOS:
+        raise ScenarioError("model", f"{file}: unknown algo {config.algo!r}")
+    return config
+
+
+def train(
+    algo: str,
+    scenario: str = "aibo-diamond",
+    course: str | None = None,
+    *,
+    timesteps: int = 50_000,
+    out: str | Path = "models",
+    name: str | None = None,
+    seed: int = 0,
+    env: Mapping[str, Any] | None = None,
+    progress: bool = True,
+    ray_address: str | None = None,
+    **algo_options: Any,
+) -> Path:
+    """Train ``algo`` and write its model directory ``out/<name>``.
+
+    Args:
+        algo: One of :data:`ALGOS`.
+        scenario: Preset name or scenario file.
+        course: Course name (``None``: the scenario's).
+        timesteps: Decisions to train on.
+        out: Parent directory of model directories (created if missing).
+        name: Directory name (default ``<algo>-<scenario>-<seed>``).
+        seed: Training seed (episodes, network initialisation).
+        env: Options of the reassignment process (default :data:`DEFAULT_ENV`).
+        progress: Show a progress bar.
+        ray_address: ``rllib-ppo`` only: a Ray cluster to join.
+        **algo_options: Passed to the algorithm (e.g. ``n_steps``, ``learning_rate``).
+
+    Returns:
+        The model directory.
+
+    Raises:
+        ScenarioError: An unknown ``algo`` or a bad setting, named.
+    """
+    if algo not in ALGOS:
+        raise ScenarioError("algo", f"expected one of {', '.join(ALGOS)}, got {algo!r}")
+    if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
+        raise ScenarioError("timesteps", f"expected a whole number >= 1, got {timesteps!r}")
+    settings = {**DEFAULT_ENV, **(env or {})}
+    folder = Path(out) / (name or f"{algo}-{Path(str(scenario)).stem}-{seed}")
+    config = TrainConfig(algo, str(scenario), course, settings, timesteps, seed)
+    if algo == "rllib-ppo":
+        from formation_env.learning.rllib import train_rllib
+
+        return train_rllib(
+            config, folder, progress=progress, ray_address=ray_address, **algo_options
+        )
+    from formation_env.learning.sb3 import train_sb3
+
+    return train_sb3(config, folder, progress=progress, **algo_options)
+
+
+def load_policy(path: str | Path) -> LearnedPolicy:
+    """Load the model directory ``path`` as a :class:`LearnedPolicy`.
+
+    Raises:
+        ScenarioError: Not a model directory, or a model that does not load (field ``model``).
+    """
+    config = read_config(path)
+    if config.algo == "rllib-ppo":
+        from formation_env.learning.rllib import load_rllib
+
+        return load_rllib(Path(path), config)
+    from formation_env.learning.sb3 import load_sb3
+
+    return load_sb3(Path(path), config)

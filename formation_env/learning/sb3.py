@@ -1,0 +1,311 @@
+"""Training and loading stable-baselines3 policies: ``maskable-ppo`` and ``ppo``.
+
+``maskable-ppo`` trains sb3-contrib's ``MaskablePPO`` on the single-agent
+:class:`~formation_env.wrappers.target_reassignment.TargetReassignmentEnv`
+(in SB3's ``Monitor``): one timestep is one decision, and masked slots are
+never sampled. ``ppo`` trains stable-baselines3's ``PPO`` on
+:class:`~formation_env.wrappers.target_reassignment.ParallelTargetReassignmentEnv`
+through :class:`~formation_env.learning.vec_env.ParallelVecEnv` (in
+``VecMonitor``): every robot is a slot of one VecEnv and they all share the
+policy; one timestep is one robot's choice at one decision point of the team
+(so ``N`` timesteps per parallel step), and a masked choice keeps the edge
+(``invalid_action="keep"``). At evaluation :func:`load_sb3`'s policy takes
+the most likely *legal* slot, so neither ever picks a masked one.
+
+Defaults for a small budget (each overridden by an option of the same name
+given to :func:`~formation_env.learning.train`):
+
+=================  ==========  =====================================================
+``n_steps``        512 / 128   rollout length per VecEnv slot (``ppo``: per robot,
+                               so a rollout is ``128 * N`` choices, a multiple of
+                               ``batch_size`` whatever ``N``)
+``batch_size``     64          minibatch size
+``n_epochs``       10          passes over a rollout
+``gamma``          0.99        discount per decision
+``gae_lambda``     0.95        GAE parameter
+``ent_coef``       0.01        entropy bonus (keeps exploring the few legal slots)
+``learning_rate``  3e-4        Adam step size
+``device``         ``"cpu"``   a small MLP gains nothing from a GPU
+=================  ==========  =====================================================
+
+Options of this module, not of the algorithm: ``n_envs`` (env copies, default
+1) and ``checkpoint_every`` (save ``checkpoints/model_<steps>_steps.zip``
+every this many timesteps, default ``None``: never). Progress bars need
+``rich`` and ``tqdm``, TensorBoard logs (``tb/``) need ``tensorboard``; without
+them training runs without. Everything is written to a hidden sibling
+directory first and renamed to the model directory at the end.
+
+Torch and stable-baselines3 are imported when first used.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import inspect
+import json
+import re
+import shutil
+import tempfile
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from formation_env.errors import ScenarioError
+from formation_env.learning import TrainConfig
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
+
+__all__ = ["DEFAULTS", "SB3Policy", "load_sb3", "train_sb3"]
+
+_COMMON: dict[str, Any] = {
+    "batch_size": 64,
+    "n_epochs": 10,
+    "gamma": 0.99,
+    "gae_lambda": 0.95,
+    "ent_coef": 0.01,
+    "learning_rate": 3e-4,
+    "device": "cpu",
+}
+
+DEFAULTS: dict[str, dict[str, Any]] = {
+    "maskable-ppo": {"n_steps": 512, **_COMMON},
+    "ppo": {"n_steps": 128, **_COMMON},
+}
+"""Algorithm options used unless given, per algo (see the module docstring)."""
+
+_RESERVED = ("policy", "env", "seed")
+
+
+def _algorithm(algo: str) -> type[BaseAlgorithm]:
+    """The SB3 class of ``algo``; a missing ``rl`` extra is a ScenarioError."""
+    try:
+        if algo == "maskable-ppo":
+            from sb3_contrib import MaskablePPO
+
+            return MaskablePPO
+        if algo == "ppo":
+            from stable_baselines3 import PPO
+
+            return PPO
+    except ImportError as error:
+        raise ScenarioError(
+            "algo", f"{algo} needs the rl extra (pip install 'formation-env[rl]'): {error}"
+        ) from None
+    raise ScenarioError("algo", f"expected maskable-ppo or ppo, got {algo!r}")
+
+
+def _importable(*modules: str) -> bool:
+    return all(importlib.util.find_spec(m) is not None for m in modules)
+
+
+def _whole(name: str, value: Any, *, optional: bool = False) -> int | None:
+    if optional and value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        expected = "None or a whole number >= 1" if optional else "a whole number >= 1"
+        raise ScenarioError(name, f"expected {expected}, got {value!r}")
+    return value
+
+
+def _check_options(cls: type[BaseAlgorithm], options: dict[str, Any]) -> None:
+    parameters = inspect.signature(cls).parameters
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values()):
+        known = None
+    else:
+        known = [p for p in parameters if not p.startswith("_") and p not in _RESERVED]
+    for name in options:
+        if name in _RESERVED:
+            raise ScenarioError(name, f"is set by train(), not an option of {cls.__name__}")
+        if known is not None and name not in known:
+            raise ScenarioError(
+                name,
+                f"not an option of {cls.__name__} (options: n_envs, checkpoint_every, "
+                f"{', '.join(known)})",
+            )
+
+
+def _named(message: str, options: dict[str, Any]) -> str:
+    """The first of ``options`` that ``message`` mentions, else ``algo_options``."""
+    for name in options:
+        if re.search(rf"\b{re.escape(name)}\b", message):
+            return name
+    return "algo_options"
+
+
+def _make_env(config: TrainConfig, n_envs: int) -> Any:
+    """The training VecEnv of ``config.algo``, monitored."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
+
+    from formation_env.wrappers.target_reassignment import (
+        ParallelTargetReassignmentEnv,
+        TargetReassignmentEnv,
+    )
+
+    if config.algo == "maskable-ppo":
+
+        def make() -> Any:
+            return Monitor(TargetReassignmentEnv(config.scenario, config.course, **config.env))
+
+        return DummyVecEnv([make for _ in range(n_envs)])
+    from formation_env.learning.vec_env import ParallelVecEnv
+
+    return VecMonitor(
+        ParallelVecEnv(
+            [
+                ParallelTargetReassignmentEnv(
+                    config.scenario, config.course, invalid_action="keep", **config.env
+                )
+                for _ in range(n_envs)
+            ]
+        )
+    )
+
+
+def _replace(tmp: Path, folder: Path) -> None:
+    """Rename ``tmp`` to ``folder``, replacing an existing ``folder``."""
+    if not folder.exists():
+        tmp.rename(folder)
+        return
+    old = tmp.with_name(tmp.name + ".old")
+    folder.rename(old)
+    try:
+        tmp.rename(folder)
+    except OSError:
+        old.rename(folder)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def train_sb3(
+    config: TrainConfig, folder: Path, progress: bool = True, **algo_options: Any
+) -> Path:
+    """Train ``config.algo`` (``maskable-ppo`` or ``ppo``) and write the model directory.
+
+    Args:
+        config: What to train on (``train_time_s`` is filled in).
+        folder: The model directory (replaced if it exists).
+        progress: Show a progress bar (if ``rich`` and ``tqdm`` are installed).
+        **algo_options: Options of the algorithm over :data:`DEFAULTS`, and
+            ``n_envs`` and ``checkpoint_every``.
+
+    Returns:
+        ``folder``, holding ``model.zip`` and ``config.json`` (and ``checkpoints/``, ``tb/``).
+
+    Raises:
+        ScenarioError: An unknown algo, a missing ``rl`` extra, an unknown or
+            bad option (named), or a bad env setting.
+    """
+    start = time.perf_counter()
+    cls = _algorithm(config.algo)
+    options = dict(algo_options)
+    n_envs = _whole("n_envs", options.pop("n_envs", 1)) or 1
+    every = _whole("checkpoint_every", options.pop("checkpoint_every", None), optional=True)
+    _check_options(cls, options)
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise ScenarioError("out", f"{folder} exists and is not a directory")
+
+    import torch
+    from stable_baselines3.common.callbacks import CheckpointCallback
+
+    torch.set_num_threads(1)
+    env = _make_env(config, n_envs)
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".tmp", dir=folder.parent))
+    try:
+        kwargs = {**DEFAULTS[config.algo], **options}
+        if _importable("tensorboard"):
+            kwargs.setdefault("tensorboard_log", str(tmp / "tb"))
+        kwargs.setdefault("verbose", 0)
+        try:
+            model = cls("MlpPolicy", env, seed=config.seed, **kwargs)
+        except (TypeError, ValueError, AssertionError) as error:
+            raise ScenarioError(_named(str(error), options), str(error)) from None
+        callback = None
+        if every is not None:
+            callback = CheckpointCallback(
+                save_freq=max(every // env.num_envs, 1),
+                save_path=str(tmp / "checkpoints"),
+                name_prefix="model",
+            )
+        model.learn(
+            total_timesteps=config.timesteps,
+            callback=callback,
+            progress_bar=progress and _importable("rich", "tqdm"),
+        )
+        model.save(tmp / "model.zip")
+        done = dataclasses.replace(config, train_time_s=round(time.perf_counter() - start, 3))
+        (tmp / "config.json").write_text(json.dumps(done.to_json(), indent=2) + "\n")
+        _replace(tmp, folder)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    finally:
+        env.close()
+    return folder
+
+
+@dataclasses.dataclass
+class SB3Policy:
+    """A trained SB3 model as a :class:`~formation_env.learning.LearnedPolicy`.
+
+    Attributes:
+        config: What it was trained on.
+        model: The ``MaskablePPO`` or ``PPO`` model (on the CPU).
+    """
+
+    config: TrainConfig
+    model: BaseAlgorithm = dataclasses.field(repr=False)
+
+    def choose(self, observation: npt.NDArray[np.float32], mask: npt.NDArray[np.bool_]) -> int:
+        """The most likely slot among the legal ones (``mask``).
+
+        Raises:
+            ScenarioError: An observation or mask of the wrong shape (another scenario?).
+        """
+        import torch
+
+        obs = np.asarray(observation, dtype=np.float32)
+        legal = np.asarray(mask, dtype=bool)
+        shape = self.model.observation_space.shape
+        if obs.shape != shape:
+            raise ScenarioError("observation", f"expected shape {shape}, got {obs.shape}")
+        n = int(getattr(self.model.action_space, "n", 0))
+        if legal.shape != (n,) or not legal.any():
+            raise ScenarioError(
+                "mask", f"expected {n} booleans, some true, got shape {legal.shape}"
+            )
+        if self.config.algo == "maskable-ppo":
+            predict: Any = self.model.predict
+            action, _ = predict(obs, action_masks=legal, deterministic=True)
+            return int(action)
+        policy: Any = self.model.policy
+        tensor, _ = policy.obs_to_tensor(obs)
+        with torch.no_grad():
+            probs = policy.get_distribution(tensor).distribution.probs
+        p = probs.reshape(-1).cpu().numpy()
+        return int(np.argmax(np.where(legal, p, -1.0)))
+
+
+def load_sb3(folder: Path, config: TrainConfig) -> SB3Policy:
+    """Load ``folder/model.zip`` (``MaskablePPO`` or ``PPO`` after ``config.algo``) on the CPU.
+
+    Raises:
+        ScenarioError: No model file, or one that does not load (field ``model``).
+    """
+    file = Path(folder) / "model.zip"
+    if not file.is_file():
+        raise ScenarioError("model", f"{folder} has no model.zip")
+    cls = _algorithm(config.algo)
+    try:
+        model = cls.load(file, device="cpu")
+    except Exception as error:
+        raise ScenarioError("model", f"{file}: {error}") from None
+    model.policy.set_training_mode(False)
+    return SB3Policy(config, model)

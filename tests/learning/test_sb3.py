@@ -1,0 +1,221 @@
+"""stable-baselines3 training and loading (maskable-ppo, ppo) and the per-robot VecEnv."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from formation_env.errors import ScenarioError
+from formation_env.learning import DEFAULT_ENV, load_policy, read_config, train
+from formation_env.wrappers.target_reassignment import (
+    ParallelTargetReassignmentEnv,
+    TargetReassignmentEnv,
+)
+
+pytest.importorskip("sb3_contrib")
+
+# A decision every 5 env steps keeps a few hundred decisions to a few seconds.
+FAST_ENV: dict[str, Any] = {"max_cycles": 400, "decision_interval": 5}
+SMALL: dict[str, Any] = {"n_steps": 128, "batch_size": 64}
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    out = tmp_path_factory.mktemp("models")
+    return {
+        algo: train(
+            algo, "aibo-diamond", timesteps=256, out=out, progress=False, env=FAST_ENV, **SMALL
+        )
+        for algo in ("maskable-ppo", "ppo")
+    }
+
+
+@pytest.mark.parametrize("algo", ["maskable-ppo", "ppo"])
+def test_training_writes_a_model_directory(models: dict[str, Path], algo: str) -> None:
+    folder = models[algo]
+    assert folder.name == f"{algo}-aibo-diamond-0"
+    assert {p.name for p in folder.iterdir()} >= {"model.zip", "config.json"}
+    data = json.loads((folder / "config.json").read_text())
+    assert data["algo"] == algo
+    assert data["scenario"] == "aibo-diamond"
+    assert data["course"] is None
+    assert data["env"] == {**DEFAULT_ENV, **FAST_ENV}
+    assert data["timesteps"] == 256
+    assert data["seed"] == 0
+    assert data["train_time_s"] > 0
+    assert read_config(folder).algo == algo
+    siblings = [p.name for p in folder.parent.iterdir()]
+    assert not [name for name in siblings if name.startswith(".")]
+
+
+@pytest.mark.parametrize("algo", ["maskable-ppo", "ppo"])
+def test_loaded_policy_picks_allowed_slots_over_an_episode(
+    models: dict[str, Path], algo: str
+) -> None:
+    policy = load_policy(models[algo])
+    assert policy.config.algo == algo
+    env = TargetReassignmentEnv(policy.config.scenario, **policy.config.env)
+    obs, _ = env.reset(seed=123)
+    decisions, done = 0, False
+    while not done and decisions < 40:
+        mask = env.action_masks()
+        slot = policy.choose(obs, mask)
+        assert isinstance(slot, int)
+        assert mask[slot], (decisions, slot, np.flatnonzero(mask))
+        obs, _, terminated, truncated, _ = env.step(slot)  # "raise" on a masked slot
+        decisions += 1
+        done = terminated or truncated
+    assert decisions >= 5
+
+
+def test_ppo_policy_drives_every_robot_of_the_parallel_env(models: dict[str, Path]) -> None:
+    policy = load_policy(models["ppo"])
+    env = ParallelTargetReassignmentEnv("aibo-diamond", **FAST_ENV)  # invalid_action="raise"
+    observations, _ = env.reset(seed=5)
+    for _ in range(10):
+        if not env.agents:
+            break
+        actions = {
+            a: policy.choose(o["observation"], o["action_mask"].astype(bool))
+            for a, o in observations.items()
+        }
+        observations, *_ = env.step(actions)
+
+
+def test_policy_rejects_an_observation_of_another_shape(models: dict[str, Path]) -> None:
+    policy = load_policy(models["ppo"])
+    n = int(policy.model.action_space.n)
+    with pytest.raises(ScenarioError) as error:
+        policy.choose(np.zeros(3, np.float32), np.ones(n, bool))
+    assert error.value.field == "observation"
+
+
+# ------------------------------------------------------------------ ParallelVecEnv
+def _parallel(**options: Any) -> ParallelTargetReassignmentEnv:
+    return ParallelTargetReassignmentEnv(
+        "aibo-diamond",
+        invalid_action="keep",
+        **{"max_cycles": 60, "decision_interval": 5, **options},
+    )
+
+
+def test_parallel_vec_env_meets_the_vec_env_interface() -> None:
+    from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported
+    from stable_baselines3.common.vec_env import VecEnv
+
+    from formation_env.learning.vec_env import ParallelVecEnv
+
+    env = _parallel()
+    venv = ParallelVecEnv(env)
+    assert isinstance(venv, VecEnv)
+    n, dim, actions = len(env.possible_agents), env.process.observation_size, env.process.num_slots
+    assert venv.num_envs == n
+    assert venv.observation_space.shape == (dim,)
+    assert venv.action_space.n == actions
+    venv.seed(0)
+    obs = venv.reset()
+    assert isinstance(obs, np.ndarray)
+    assert obs.shape == (n, dim) and obs.dtype == np.float32
+    masks = venv.action_masks()
+    assert masks.shape == (n, actions) and masks.dtype == bool
+    assert masks[:, -1].all()  # keep is always legal
+    assert is_masking_supported(venv)
+    np.testing.assert_array_equal(get_action_masks(venv), masks)
+    keep = np.full(n, actions - 1)
+    for _ in range(100):
+        obs, rewards, dones, infos = venv.step(keep)
+        assert obs.shape == (n, dim)
+        assert rewards.shape == (n,) and rewards.dtype == np.float32
+        assert dones.shape == (n,) and dones.dtype == bool
+        assert len(infos) == n
+        assert len(set(rewards.tolist())) == 1  # the team reward, to every robot
+        if dones.any():
+            break
+    else:
+        pytest.fail("no episode ended in 100 steps")
+    assert dones.all()  # the team ends together
+    for info in infos:
+        assert info["terminal_observation"].shape == (dim,)
+        assert info["TimeLimit.truncated"] is True  # 60 cycles do not finish the course
+    assert venv.get_attr("render_mode") == [None] * n
+    assert venv.env_is_wrapped(object) == [False] * n
+    venv.close()
+
+
+def test_parallel_vec_env_copies_and_seeding() -> None:
+    from formation_env.learning.vec_env import ParallelVecEnv
+
+    venv = ParallelVecEnv([_parallel(), _parallel()])
+    n = len(venv.envs[0].possible_agents)
+    assert venv.num_envs == 2 * n
+    assert venv.seed(3) == [3] * n + [4] * n
+    first = venv.reset()
+    venv.step(np.full(2 * n, venv.action_space.n - 1))
+    venv.seed(3)
+    np.testing.assert_array_equal(venv.reset(), first)
+    assert venv.env_method("action_masks", indices=[0, n])[1].shape == (venv.action_space.n,)
+
+
+# ------------------------------------------------------------------------- errors
+def test_bad_settings_are_named(tmp_path: Path) -> None:
+    cases: list[tuple[dict[str, Any], str]] = [
+        ({"algo": "a2c"}, "algo"),
+        ({"timesteps": 0}, "timesteps"),
+        ({"n_stepz": 16}, "n_stepz"),
+        ({"checkpoint_every": 0}, "checkpoint_every"),
+        ({"env": {"decision_interval": 0}}, "decision_interval"),
+    ]
+    for algo in ("maskable-ppo", "ppo"):
+        for change, field in cases:
+            kwargs: dict[str, Any] = {"algo": algo, "timesteps": 16, **change}
+            with pytest.raises(ScenarioError) as error:
+                train(out=tmp_path, progress=False, **kwargs)
+            assert error.value.field == field, (algo, change, error.value)
+            assert field in str(error.value)
+    with pytest.raises(ScenarioError) as error:  # PPO's own check, named
+        train("ppo", timesteps=16, out=tmp_path, progress=False, batch_size=1)
+    assert error.value.field == "batch_size"
+    assert list(tmp_path.iterdir()) == []  # nothing half-written
+
+
+def test_not_a_model_directory(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError) as error:
+        load_policy(tmp_path)
+    assert error.value.field == "model"
+    (tmp_path / "config.json").write_text(json.dumps({"algo": "ppo", "scenario": "aibo-diamond"}))
+    with pytest.raises(ScenarioError, match=r"model\.zip") as error:
+        load_policy(tmp_path)
+    assert error.value.field == "model"
+    (tmp_path / "model.zip").write_text("not a zip")
+    with pytest.raises(ScenarioError) as error:
+        load_policy(tmp_path)
+    assert error.value.field == "model"
+
+
+def test_retraining_replaces_the_directory_and_checkpoints(tmp_path: Path) -> None:
+    folder = tmp_path / "m"
+    folder.mkdir()
+    (folder / "stale.txt").write_text("old")
+    out = train(
+        "maskable-ppo",
+        timesteps=16,
+        out=tmp_path,
+        name="m",
+        progress=False,
+        env=FAST_ENV,
+        n_steps=16,
+        batch_size=16,
+        checkpoint_every=8,
+    )
+    assert out == folder
+    names = {p.name for p in folder.iterdir()}
+    assert "stale.txt" not in names and {"model.zip", "config.json", "checkpoints"} <= names
+    assert sorted(p.name for p in (folder / "checkpoints").iterdir()) == [
+        "model_16_steps.zip",
+        "model_8_steps.zip",
+    ]
+    assert [p.name for p in tmp_path.iterdir()] == ["m"]
