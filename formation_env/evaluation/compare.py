@@ -45,6 +45,7 @@ from formation_env.evaluation.trials import (
     map_rows,
     run_trial,
 )
+from formation_env.files import replace_directory
 
 __all__ = ["HELD_OUT_SEED", "CompareTrial", "compare", "run_compare_trial"]
 
@@ -226,9 +227,7 @@ def compare(
         (work / "report.md").write_text(
             _report(policies, scenario, course, trials, seed, summary, drawn)
         )
-        if root.exists():
-            shutil.rmtree(root)
-        work.rename(root)
+        replace_directory(work, root)
     finally:
         if work.exists():
             shutil.rmtree(work)

@@ -36,6 +36,7 @@ from formation_env.evaluation.report import means_table, p_table, verdict_table,
 from formation_env.evaluation.spec import Experiment
 from formation_env.evaluation.summary import summarise, write_csv
 from formation_env.evaluation.trials import PER_ROBOT_KEYS, check_backend, run_trials
+from formation_env.files import replace_directory
 from formation_env.jsonable import json_ready
 
 __all__ = ["evaluate", "experiment_names", "run_experiment"]
@@ -177,9 +178,7 @@ def run_experiment(
             spec, summary, found, drawn, graphs, trials, seed, elapsed, workers, backend, len(rows)
         )
         (work / "report.md").write_text(text)
-        if final.exists():
-            shutil.rmtree(final)
-        work.rename(final)
+        replace_directory(work, final)
     finally:
         if work.exists():
             shutil.rmtree(work)

@@ -30,6 +30,7 @@ from typing import Any
 
 from formation_env.evaluation.spec import Expectation, Experiment
 from formation_env.evaluation.stats import finite, mean_ci, welch
+from formation_env.evaluation.summary import metric_values
 
 __all__ = ["judge", "markdown_table", "means_table", "p_table", "verdict_table", "verdicts"]
 
@@ -39,14 +40,6 @@ ALPHA = 0.05
 Row = Mapping[str, Any]
 
 
-def _values(rows: Sequence[Row], metric: str) -> list[float]:
-    out = []
-    for row in rows:
-        value = row.get(metric)
-        out.append(math.nan if value is None or value == "" else float(value))
-    return out
-
-
 def judge(rows: Sequence[Row], expectation: Expectation, compare: str) -> dict[str, Any]:
     """Test one expectation on ``rows`` (already restricted to one stratum).
 
@@ -54,8 +47,8 @@ def judge(rows: Sequence[Row], expectation: Expectation, compare: str) -> dict[s
         ``{"metric", "a", "b", "mean_a", "mean_b", "n_a", "n_b", "p", "verdict"}``.
     """
     e = expectation
-    side_a = _values([r for r in rows if r[compare] == e.a], e.metric)
-    side_b = _values([r for r in rows if r[compare] == e.b], e.metric)
+    side_a = metric_values([r for r in rows if r[compare] == e.a], e.metric)
+    side_b = metric_values([r for r in rows if r[compare] == e.b], e.metric)
     mean_a, mean_b = mean_ci(side_a)[0], mean_ci(side_b)[0]
     p = welch(side_a, side_b)
     out = {

@@ -25,7 +25,7 @@ from formation_env.errors import ScenarioError
 from formation_env.evaluation.stats import mean_ci, welch
 from formation_env.jsonable import json_ready
 
-__all__ = ["summarise", "write_csv"]
+__all__ = ["metric_values", "summarise", "write_csv"]
 
 Row = Mapping[str, Any]
 
@@ -87,7 +87,7 @@ def summarise(
     for key, members in groups.items():
         summary = {}
         for metric in metrics:
-            values = _column(members, metric)
+            values = metric_values(members, metric)
             mean, low, high = mean_ci(values, confidence)
             n = sum(not math.isnan(v) for v in values)
             summary[metric] = {"mean": mean, "ci_low": low, "ci_high": high, "n": n}
@@ -106,7 +106,7 @@ def summarise(
         for within, members in cases:
             side_a = [row for row in members if row[compare] == a]
             side_b = [row for row in members if row[compare] == b]
-            p = {m: welch(_column(side_a, m), _column(side_b, m)) for m in metrics}
+            p = {m: welch(metric_values(side_a, m), metric_values(side_b, m)) for m in metrics}
             comparisons.append(
                 {"a": a, "b": b, "within": within, "n_a": len(side_a), "n_b": len(side_b), "p": p}
             )
@@ -121,7 +121,7 @@ def summarise(
     return result
 
 
-def _column(rows: Iterable[Row], metric: str) -> list[float]:
+def metric_values(rows: Iterable[Row], metric: str) -> list[float]:
     """The ``metric`` of each row as floats, NaN where missing, ``None`` or empty."""
     values = []
     for row in rows:

@@ -45,6 +45,7 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.errors import ScenarioError
+from formation_env.files import replace_directory
 from formation_env.learning import TrainConfig
 
 __all__ = ["DEFAULT_OPTIONS", "ENV_NAME", "RLlibPolicy", "load_rllib", "train_rllib"]
@@ -224,24 +225,6 @@ def _init_ray(ray_address: str | None) -> None:
         ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
 
 
-def _replace(folder: Path, new: Path) -> None:
-    """Move the directory ``new`` to ``folder``, replacing what was there."""
-    if folder.is_symlink() or folder.is_file():
-        folder.unlink()
-    elif folder.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".old", dir=folder.parent))
-        old.rmdir()
-        folder.rename(old)
-        try:
-            new.rename(folder)
-        except OSError:
-            old.rename(folder)
-            raise
-        shutil.rmtree(old, ignore_errors=True)
-        return
-    new.rename(folder)
-
-
 def train_rllib(
     config: TrainConfig,
     folder: Path,
@@ -303,7 +286,7 @@ def train_rllib(
         try:
             algo.save_to_path(str((tmp / CHECKPOINT).resolve()))
             (tmp / "config.json").write_text(json.dumps(done.to_json(), indent=2) + "\n")
-            _replace(folder, tmp)
+            replace_directory(tmp, folder)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise

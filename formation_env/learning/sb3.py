@@ -55,6 +55,7 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.errors import ScenarioError
+from formation_env.files import replace_directory
 from formation_env.learning import TrainConfig
 
 if TYPE_CHECKING:
@@ -167,21 +168,6 @@ def _make_env(config: TrainConfig, n_envs: int) -> Any:
     )
 
 
-def _replace(tmp: Path, folder: Path) -> None:
-    """Rename ``tmp`` to ``folder``, replacing an existing ``folder``."""
-    if not folder.exists():
-        tmp.rename(folder)
-        return
-    old = tmp.with_name(tmp.name + ".old")
-    folder.rename(old)
-    try:
-        tmp.rename(folder)
-    except OSError:
-        old.rename(folder)
-        raise
-    shutil.rmtree(old, ignore_errors=True)
-
-
 def train_sb3(
     config: TrainConfig, folder: Path, progress: bool = True, **algo_options: Any
 ) -> Path:
@@ -242,7 +228,7 @@ def train_sb3(
         model.save(tmp / "model.zip")
         done = dataclasses.replace(config, train_time_s=round(time.perf_counter() - start, 3))
         (tmp / "config.json").write_text(json.dumps(done.to_json(), indent=2) + "\n")
-        _replace(tmp, folder)
+        replace_directory(tmp, folder)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

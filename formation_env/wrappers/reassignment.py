@@ -439,18 +439,15 @@ def as_slot(action: Any) -> int | None:
     return int(action)
 
 
-def _sensor_limits(
-    scenario: Any, n: int, sensors: int
-) -> list[list[tuple[float, float, float, float, float, float] | None]]:
+_Limits = tuple[float, float, float, float, float, float]
+
+
+def _sensor_limits(scenario: Any, n: int, sensors: int) -> list[list[_Limits | None]]:
     """Per robot and sensor position: pan, view (rad) and range (m) limits, ``None`` if absent."""
-    out: list[list[tuple[float, float, float, float, float, float] | None]] = []
     per_robot = [len(scenario.robot_type(i).sensors) for i in range(n)]
-    table: list[list[tuple[float, float, float, float, float, float] | None]] = [
-        [None] * sensors for _ in range(n)
-    ]
+    table: list[list[_Limits | None]] = [[None] * sensors for _ in range(n)]
     for k in range(sensors):
-        chosen = [min(k, m - 1) for m in per_robot]
-        g = SensorGeometry.from_scenario(scenario, chosen)
+        g = SensorGeometry.from_scenario(scenario, [min(k, m - 1) for m in per_robot])
         for i in range(n):
             if k < per_robot[i]:
                 table[i][k] = (
@@ -461,8 +458,7 @@ def _sensor_limits(
                     float(g.range_min[i]),
                     float(g.range_max[i]),
                 )
-    out.extend(table)
-    return out
+    return table
 
 
 def choose(name: str, process: Reassignment, rng: np.random.Generator) -> int:

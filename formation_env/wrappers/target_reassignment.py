@@ -87,11 +87,10 @@ class TargetReassignmentEnv(gymnasium.Env[npt.NDArray[np.float32], np.int64]):
         invalid_action: str = "raise",
         **options: Any,
     ) -> None:
-        if render_mode is not None:
-            raise ScenarioError("render_mode", "TargetReassignmentEnv does not render")
-        _check_invalid(invalid_action)
         self.invalid_action = invalid_action
-        self.process = Reassignment(scenario, course, **options)
+        self.process = _process(
+            type(self).__name__, scenario, course, render_mode, invalid_action, options
+        )
         self._carry = 0.0
         p = self.process
         self.action_space = spaces.Discrete(p.num_slots)
@@ -173,11 +172,10 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         invalid_action: str = "raise",
         **options: Any,
     ) -> None:
-        if render_mode is not None:
-            raise ScenarioError("render_mode", "ParallelTargetReassignmentEnv does not render")
-        _check_invalid(invalid_action)
         self.invalid_action = invalid_action
-        self.process = Reassignment(scenario, course, **options)
+        self.process = _process(
+            type(self).__name__, scenario, course, render_mode, invalid_action, options
+        )
         self._carry = 0.0
         p = self.process
         self.possible_agents = list(p.names)
@@ -297,6 +295,21 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
 
     def close(self) -> None:
         """Nothing to release."""
+
+
+def _process(
+    owner: str,
+    scenario: Any,
+    course: Any,
+    render_mode: Any,
+    invalid_action: Any,
+    options: dict[str, Any],
+) -> Reassignment:
+    """The decision process of a wrapper, after checking the wrapper's own arguments."""
+    if render_mode is not None:
+        raise ScenarioError("render_mode", f"{owner} does not render")
+    _check_invalid(invalid_action)
+    return Reassignment(scenario, course, **options)
 
 
 def _check_invalid(value: Any) -> None:
