@@ -16,6 +16,9 @@ A policy is one of
 * a model directory written by :func:`formation_env.learning.train`: the same
   mechanics, the learned choice.
 
+Choosers and models decide at the same decision points, after big losses
+only (a model trained with a ``decision_interval`` is not given its periodic
+decisions here), so their differences are the choices alone.
 ``cost`` is the thesis's choice under the wrapper's mechanics, so comparing a
 model with ``cost`` isolates the choice, and with ``dynamic`` the whole method.
 """
