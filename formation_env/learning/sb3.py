@@ -41,6 +41,7 @@ Torch and stable-baselines3 are imported when first used.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import importlib.util
 import inspect
 import json
@@ -176,7 +177,7 @@ def train_sb3(
     Args:
         config: What to train on (``train_time_s`` is filled in).
         folder: The model directory (replaced if it exists).
-        progress: Show a progress bar (if ``rich`` and ``tqdm`` are installed).
+        progress: Show a tqdm progress bar over timesteps.
         **algo_options: Options of the algorithm over :data:`DEFAULTS`, and
             ``n_envs`` and ``checkpoint_every``.
 
@@ -198,7 +199,7 @@ def train_sb3(
         raise ScenarioError("out", f"{folder} exists and is not a directory")
 
     import torch
-    from stable_baselines3.common.callbacks import CheckpointCallback
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 
     torch.set_num_threads(1)
     env = _make_env(config, n_envs)
@@ -213,18 +214,18 @@ def train_sb3(
             model = cls("MlpPolicy", env, seed=config.seed, **kwargs)
         except (TypeError, ValueError, AssertionError) as error:
             raise ScenarioError(_named(str(error), options), str(error)) from None
-        callback = None
+        callbacks: list[Any] = []
         if every is not None:
-            callback = CheckpointCallback(
-                save_freq=max(every // env.num_envs, 1),
-                save_path=str(tmp / "checkpoints"),
-                name_prefix="model",
+            callbacks.append(
+                CheckpointCallback(
+                    save_freq=max(every // env.num_envs, 1),
+                    save_path=str(tmp / "checkpoints"),
+                    name_prefix="model",
+                )
             )
-        model.learn(
-            total_timesteps=config.timesteps,
-            callback=callback,
-            progress_bar=progress and _importable("rich", "tqdm"),
-        )
+        if progress:
+            callbacks.append(_progress_callback(config.timesteps))
+        model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks))
         model.save(tmp / "model.zip")
         done = dataclasses.replace(config, train_time_s=round(time.perf_counter() - start, 3))
         (tmp / "config.json").write_text(json.dumps(done.to_json(), indent=2) + "\n")
@@ -235,6 +236,26 @@ def train_sb3(
     finally:
         env.close()
     return folder
+
+
+def _progress_callback(total: int) -> Any:
+    """A tqdm bar over timesteps (SB3's own ``progress_bar`` needs ``rich``, not a dependency)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    tqdm: Any = importlib.import_module("tqdm.auto").tqdm  # tqdm ships no type information
+
+    class _Progress(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=total, desc="timesteps", unit="step")
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.training_env.num_envs)
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    return _Progress()
 
 
 @dataclasses.dataclass

@@ -219,3 +219,23 @@ def test_retraining_replaces_the_directory_and_checkpoints(tmp_path: Path) -> No
         "model_8_steps.zip",
     ]
     assert [p.name for p in tmp_path.iterdir()] == ["m"]
+
+
+def test_a_saved_model_runs_in_compare(models: dict[str, Path], tmp_path: Path) -> None:
+    from formation_env.evaluation.compare import CompareTrial, compare, run_compare_trial
+
+    model = str(models["maskable-ppo"])
+    row = run_compare_trial(CompareTrial(model, "aibo-diamond", None, 5, 4, max_cycles=300))
+    assert row["kind"] == "model" and row["policy"] == model and row["steps"] == 300
+    report = compare(
+        ["cost", model],
+        trials=1,
+        thresholds=(4,),
+        max_cycles=300,
+        out=tmp_path / "c",
+        progress=False,
+        figures=False,
+    )
+    assert model in report.read_text()
+    with pytest.raises(ScenarioError, match="trained on"):
+        run_compare_trial(CompareTrial(model, "square-8-mixed", None, 5, 4, max_cycles=50))
