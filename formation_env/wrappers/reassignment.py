@@ -3,7 +3,9 @@
 :class:`Reassignment` runs ``formation_v0`` with the thesis's scripted
 controller driving every robot, and stops at *decision points*: when a
 follower's loss run passes the big-loss threshold (where the thesis's
-switching protocol would start), and optionally every ``decision_interval``
+switching protocol would start), again each further ``big_loss + 1`` frames
+that the same run goes on (a choice that did not bring the target back is
+another big loss of that edge), and optionally every ``decision_interval``
 steps for the follower that has lost its target longest. There someone (a
 learned policy, or one of :data:`CHOOSERS`) picks the robot's new
 ``(target, sensor)``; the wrappers of this package expose that choice.
@@ -45,7 +47,8 @@ import numpy.typing as npt
 
 from formation_env.baselines.controller import FormationController
 from formation_env.baselines.episode import EpisodeRecorder
-from formation_env.errors import ScenarioError
+from formation_env.errors import NoLegalControlGraphError, ScenarioError
+from formation_env.graphs.control import evaluate_control_graph
 from formation_env.graphs.multigraph import MonitoringMultigraph
 from formation_env.graphs.switching import (
     ImpossibleMonitoringTable,
@@ -61,7 +64,7 @@ SLOT_FEATURES: tuple[str, ...] = (
     "legal",  # 1 when the slot is an allowed action
     "edge",  # 1 when the edge is in the base monitoring multi-graph
     "weight",  # edge weight after the impossible-monitoring table (0: no edge)
-    "path_cost",  # target's path cost to the leader + weight
+    "path_cost",  # weight + the target's path cost to the leader (both after the table)
     "hops",  # target's hops to the leader + 1
     "current",  # 1 for the robot's current edge
     "table",  # impossible-monitoring entry of the edge, [0, 1]
@@ -222,7 +225,7 @@ class Reassignment:
             reward += wc * bool(team["connected"]) + wf * share
             for v, name in enumerate(self.names):
                 info = self.infos[name]
-                if info["target"] is not None and info["frames_lost"] == big + 1:
+                if info["target"] is not None and _big_loss_now(info["frames_lost"], big):
                     self._record_loss(v, info["target"], info["sensor"])
                     self.pending.append((v, False))
             if self.decision_interval and self.steps % self.decision_interval == 0:
@@ -346,10 +349,11 @@ class Reassignment:
         rel = xy - xy[v]
         distance = np.hypot(rel[:, 0], rel[:, 1])
         bearing = np.arctan2(rel[:, 1], rel[:, 0]) - math.atan2(sin_h, cos_h)
-        graph = self.env.control_graph()
         g, base = self.current, self.base
+        assignment = {a: e for a, e in self.env.assignment.items() if e is not None}
+        graph = evaluate_control_graph(g, assignment, self.env.leader)
         leader = self.names.index(self.env.leader)
-        unit = 1.0 / self.base.scale
+        unit = 1.0 / g.scale
         current = self.env.assignment[self.names[v]]
         positions = self.env.formation_positions
         lo, hi = np.searchsorted(base.source, [v, v + 1])
@@ -426,6 +430,14 @@ class Reassignment:
         return self.recorder.per_robot()
 
 
+def _big_loss_now(frames_lost: int, big: int) -> bool:
+    """Whether a loss run of ``frames_lost`` frames completes a big loss now.
+
+    At ``big + 1`` frames, and at every ``big + 1`` frames more while it goes on.
+    """
+    return frames_lost > big and (frames_lost - big - 1) % (big + 1) == 0
+
+
 def as_slot(action: Any) -> int | None:
     """``action`` as a slot index, or ``None`` when it is not one.
 
@@ -483,7 +495,10 @@ def choose(name: str, process: Reassignment, rng: np.random.Generator) -> int:
         pool = legal[reach] if reach.any() else legal
         return int(pool[np.argmin(rows[pool, _F["distance_m"]])])
     if name == "cost":
-        graph = reassign_targets(process.base, process.env.control_graph(), [v], process.table)
+        try:
+            graph = reassign_targets(process.base, process.env.control_graph(), [v], process.table)
+        except NoLegalControlGraphError:  # the table left no legal graph: nothing better to do
+            return process.keep
         u, k = graph.target[v], graph.sensor[v]
         if u is None or k is None:
             return process.keep

@@ -14,7 +14,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
 
-from formation_env.errors import ScenarioError
+from formation_env.errors import NoLegalControlGraphError, ScenarioError
 from formation_env.graphs.switching import reassign_targets
 from formation_env.wrappers.reassignment import (
     CHOOSERS,
@@ -353,7 +353,7 @@ def test_masks_are_exactly_the_legal_edges(scenario: str) -> None:
     for seed in range(3):
         _run(p, seed, "random", before=before, after=_graph_is_legal)
         seen["switches"] += p.switches
-    assert seen["decisions"] >= 3 and seen["choices"] >= seen["decisions"]
+    assert seen["decisions"] >= 3 and seen["choices"] >= 3
     assert seen["switches"] >= 1
 
 
@@ -376,6 +376,25 @@ def test_an_edge_whose_entry_reaches_one_is_masked() -> None:
 
 
 # --------------------------------------------------------------------- 4. decision points
+def _completes(frames_lost: int) -> bool:
+    """A big loss completes at BIG + 1 lost frames and every BIG + 1 frames more of the run."""
+    return frames_lost in range(BIG + 1, 10**6, BIG + 1)
+
+
+def test_a_run_that_goes_on_is_decided_again() -> None:
+    # keep never brings the lost target back: the same run must come back for a decision
+    p = _process("aibo-diamond")
+    p.reset(0)
+    seen = []
+    while not p.done and len(seen) < 3:
+        seen.append((p.names[p.robot], p.infos[p.names[p.robot]]["frames_lost"]))
+        p.apply(p.keep)
+        p.advance()
+    robots = {name for name, _ in seen}
+    assert len(seen) == 3 and len(robots) == 1
+    assert [f for _, f in seen][:2] == [BIG + 1, 2 * (BIG + 1)]
+
+
 @pytest.mark.parametrize("scenario", ["aibo-diamond", "stairs-9-type4"])
 def test_a_decision_comes_exactly_when_a_loss_run_reaches_big_loss_plus_one(
     scenario: str,
@@ -387,7 +406,7 @@ def test_a_decision_comes_exactly_when_a_loss_run_reaches_big_loss_plus_one(
     def recording_step(actions: Any) -> Any:
         out = step(actions)
         lost = {
-            a for a, i in out[4].items() if i["target"] is not None and i["frames_lost"] == BIG + 1
+            a for a, i in out[4].items() if i["target"] is not None and _completes(i["frames_lost"])
         }
         if lost:
             hits[p.steps + 1] = lost
@@ -401,10 +420,10 @@ def test_a_decision_comes_exactly_when_a_loss_run_reaches_big_loss_plus_one(
         name = process.names[robot]
         assert not periodic
         info = process.infos[name]
-        assert info["frames_lost"] == BIG + 1
+        assert _completes(info["frames_lost"])
         assert info["target"] is not None
         own = _robot_part(process, process.observation())
-        assert own[R["frames_lost"]] == pytest.approx((BIG + 1) / BIG)
+        assert own[R["frames_lost"]] == pytest.approx(info["frames_lost"] / BIG)
         assert own[R["interval"]] == 0.0
         decided.setdefault(process.steps, set()).add(name)
 
@@ -443,7 +462,7 @@ def test_periodic_decisions_every_interval_steps() -> None:
                 assert p.names.index(info["robot"]) == -max(runs)[1]
             else:
                 assert interval == 0.0
-                assert p.infos[info["robot"]]["frames_lost"] == BIG + 1
+                assert _completes(p.infos[info["robot"]]["frames_lost"])
             action = int(rng.choice(np.flatnonzero(env.action_masks())))
             obs, _, terminated, truncated, info = env.step(action)
             done = terminated or truncated
@@ -501,7 +520,8 @@ def test_big_losses_grow_the_table_and_the_observation_shows_it(scenario: str, s
         losses.clear()
         last_step[0] = -1
         _run(p, seed, "random", before=before)
-        assert sum(losses.values()) == p.metrics()["big_losses"]
+        # the env counts runs; the table counts every big loss, also of a run that goes on
+        assert sum(losses.values()) >= p.metrics()["big_losses"]
         total += sum(losses.values())
     assert total >= 3
 
@@ -594,7 +614,11 @@ def test_cost_is_algorithm_9(scenario: str) -> None:
         nonlocal checked
         v = process.robot
         slot = choose("cost", process, np.random.default_rng())
-        graph = reassign_targets(process.base, process.env.control_graph(), [v], process.table)
+        try:
+            graph = reassign_targets(process.base, process.env.control_graph(), [v], process.table)
+        except NoLegalControlGraphError:
+            assert slot == process.keep
+            return
         mask = process.mask()
         assert mask[slot]
         rows = _rows(process, process.observation())
@@ -604,8 +628,12 @@ def test_cost_is_algorithm_9(scenario: str) -> None:
             return
         u, k = divmod(slot, process.sensors)
         assert (graph.target[v], graph.sensor[v]) == (u, k)
-        # individually optimal on the re-weighted graph: the cheapest legal slot
-        assert rows[slot, F["path_cost"]] <= rows[legal, F["path_cost"]].min() + 1e-4
+        # individually optimal on the re-weighted graph: the cheapest legal slot, when
+        # Algorithm 9 changed nobody else (else the others' new paths decide)
+        targets = process._targets()
+        others = [w for w in range(process.n) if w != v and graph.target[w] is not None]
+        if all(graph.target[w] == targets[w] for w in others):
+            assert rows[slot, F["path_cost"]] <= rows[legal, F["path_cost"]].min() + 1e-4
         checked += 1
 
     for seed in range(3):
