@@ -224,8 +224,14 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _train(args: argparse.Namespace) -> int:
     from formation_env.learning import train
 
+    try:
+        thresholds = [int(t) for t in args.big_loss.split(",") if t.strip()]
+    except ValueError:
+        raise ScenarioError(
+            "--big-loss", f"expected whole numbers, got {args.big_loss!r}"
+        ) from None
     env = {
-        "big_loss": args.big_loss,
+        "big_loss": thresholds[0] if len(thresholds) == 1 else thresholds,
         "noise": args.noise,
         "decision_interval": args.decision_interval,
         "max_cycles": args.max_cycles,
@@ -376,7 +382,11 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--out", default="models", help="parent of the model directory")
     train.add_argument("--name", help="model directory name (default: ALGO-SCENARIO-SEED)")
     train.add_argument("--seed", type=int, default=0)
-    train.add_argument("--big-loss", type=int, default=4, help="lost frames that make a decision")
+    train.add_argument(
+        "--big-loss",
+        default="4",
+        help="lost frames that make a decision; a list such as 4,20,40 draws one per episode",
+    )
     train.add_argument(
         "--noise", default="blob-bursts", help="detection noise: default, blob-bursts"
     )

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from fractions import Fraction
 from typing import Any
 
@@ -103,7 +104,9 @@ class Reassignment:
     Args:
         scenario: Preset name, scenario file or Scenario.
         course: Course name (``None``: the scenario's).
-        big_loss: Consecutive lost frames that make a decision point (frames).
+        big_loss: Consecutive lost frames that make a decision point (frames);
+            a sequence draws one of them per episode (from the episode's seed),
+            to train one policy across thresholds.
         noise: A detection-noise name of :data:`~formation_env.world.noise.NOISE_MODELS`.
         decision_interval: Also decide every this many steps (``None``: only after losses).
         table_step: Impossible-monitoring entry added per big loss of an edge.
@@ -121,7 +124,7 @@ class Reassignment:
         scenario: Any = "aibo-diamond",
         course: Any = None,
         *,
-        big_loss: int = 11,
+        big_loss: int | Sequence[int] = 11,
         noise: str = "blob-bursts",
         decision_interval: int | None = None,
         table_step: float = 0.25,
@@ -153,9 +156,18 @@ class Reassignment:
         options = dict(env_options)
         if detection is not None:
             options.setdefault("detection", detection)
-        self.env: Any = parallel_env(
-            scenario, course, max_cycles=max_cycles, big_loss=big_loss, **options
-        )
+        thresholds = (big_loss,) if isinstance(big_loss, int | np.integer) else tuple(big_loss)
+        if not thresholds:
+            raise ScenarioError("big_loss", "names no threshold")
+        self._envs: dict[int, Any] = {}
+        for threshold in thresholds:
+            if threshold not in self._envs:
+                self._envs[threshold] = parallel_env(
+                    scenario, course, max_cycles=max_cycles, big_loss=threshold, **options
+                )
+        self.thresholds: tuple[int, ...] = tuple(self._envs)
+        self.env: Any = self._envs[self.thresholds[0]]
+        self._draw = np.random.default_rng()
         self.controller = FormationController(self.env)
         self.decision_interval = decision_interval
         self.weights = (float(connected_weight), float(formation_weight))
@@ -174,6 +186,10 @@ class Reassignment:
     # ------------------------------------------------------------------ episode
     def reset(self, seed: int | None = None) -> float:
         """Start an episode and run to its first decision point; return the reward so far."""
+        if len(self.thresholds) > 1:
+            if seed is not None:
+                self._draw = np.random.default_rng([seed, 7])
+            self.env = self._envs[self.thresholds[int(self._draw.integers(len(self.thresholds)))]]
         self.observations, self.infos = self.env.reset(seed=seed)
         self.controller.reset()
         self.table = ImpossibleMonitoringTable(update=self._update)

@@ -744,3 +744,19 @@ def test_bad_options_are_named(cls: Any, options: dict[str, Any], field: str) ->
     with pytest.raises(ScenarioError) as err:
         cls(big_loss=BIG, max_cycles=400, **options)
     assert err.value.field == field
+
+
+def test_a_list_of_thresholds_draws_one_per_episode_from_the_seed() -> None:
+    p = Reassignment("aibo-diamond", big_loss=(4, 20, 40), max_cycles=200)
+    drawn = []
+    for seed in range(12):
+        p.reset(seed)
+        drawn.append(p.env.options.big_loss)
+    assert set(drawn) == {4, 20, 40}
+    again = []
+    for seed in range(12):
+        p.reset(seed)
+        again.append(p.env.options.big_loss)
+    assert again == drawn
+    with pytest.raises(ScenarioError, match="big_loss"):
+        Reassignment("aibo-diamond", big_loss=())
