@@ -221,15 +221,21 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _whole_numbers(text: str, option: str) -> list[int]:
+    """``"4,20,40"`` as ``[4, 20, 40]``; anything else is an error naming ``option``."""
+    try:
+        numbers = [int(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise ScenarioError(option, f"expected whole numbers, got {text!r}") from None
+    if not numbers:
+        raise ScenarioError(option, "names no number")
+    return numbers
+
+
 def _train(args: argparse.Namespace) -> int:
     from formation_env.learning import train
 
-    try:
-        thresholds = [int(t) for t in args.big_loss.split(",") if t.strip()]
-    except ValueError:
-        raise ScenarioError(
-            "--big-loss", f"expected whole numbers, got {args.big_loss!r}"
-        ) from None
+    thresholds = _whole_numbers(args.big_loss, "--big-loss")
     env = {
         "big_loss": thresholds[0] if len(thresholds) == 1 else thresholds,
         "noise": args.noise,
@@ -256,12 +262,7 @@ def _train(args: argparse.Namespace) -> int:
 def _compare(args: argparse.Namespace) -> int:
     from formation_env.evaluation.compare import compare
 
-    try:
-        thresholds = [int(t) for t in args.thresholds.split(",") if t.strip()]
-    except ValueError:
-        raise ScenarioError(
-            "--thresholds", f"expected whole numbers, got {args.thresholds!r}"
-        ) from None
+    thresholds = _whole_numbers(args.thresholds, "--thresholds")
     report = compare(
         args.policies.split(","),
         args.scenario,
