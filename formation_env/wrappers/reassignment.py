@@ -48,54 +48,17 @@ import numpy.typing as npt
 
 from formation_env.baselines.controller import FormationController
 from formation_env.baselines.episode import EpisodeRecorder
-from formation_env.errors import NoLegalControlGraphError, ScenarioError
-from formation_env.graphs.control import evaluate_control_graph
+from formation_env.errors import ScenarioError
 from formation_env.graphs.multigraph import MonitoringMultigraph
 from formation_env.graphs.switching import (
     ImpossibleMonitoringTable,
     additive_update,
-    reassign_targets,
 )
 from formation_env.world.noise import noise_model
-from formation_env.world.sensing import SensorGeometry
+from formation_env.wrappers.choosers import CHOOSERS, choose
+from formation_env.wrappers.features import ROBOT_FEATURES, SLOT_FEATURES, observe, sensor_limits
 
 __all__ = ["CHOOSERS", "ROBOT_FEATURES", "SLOT_FEATURES", "Reassignment", "as_slot", "choose"]
-
-SLOT_FEATURES: tuple[str, ...] = (
-    "legal",  # 1 when the slot is an allowed action
-    "edge",  # 1 when the edge is in the base monitoring multi-graph
-    "weight",  # edge weight after the impossible-monitoring table (0: no edge)
-    "path_cost",  # weight + the target's path cost to the leader (both after the table)
-    "hops",  # target's hops to the leader + 1
-    "current",  # 1 for the robot's current edge
-    "table",  # impossible-monitoring entry of the edge, [0, 1]
-    "distance_m",  # true distance to the target now, m
-    "bearing_sin",  # sine of the target's true bearing from the robot's heading now
-    "bearing_cos",  # cosine of it
-    "desired_separation_m",  # separation the edge asks for, m
-    "desired_bearing_sin",  # sine of the bearing the edge asks for
-    "desired_bearing_cos",  # cosine of it
-    "reachable",  # 1 when the target is now within the sensor's range and pan + view
-    "is_leader",  # 1 when the target is the leader
-)
-"""Features of each slot, in order (the comments give units)."""
-
-ROBOT_FEATURES: tuple[str, ...] = (
-    "frames_lost",  # the deciding robot's current loss run / big-loss threshold
-    "big_losses",  # its big losses so far / 10
-    "progress",  # the leader's progress along the course, [0, 1]
-    "interval",  # 1 when the decision is a periodic one, 0 after a big loss
-)
-"""Features of the deciding robot, after the slots."""
-
-CHOOSERS: tuple[str, ...] = ("keep", "random", "nearest", "cost")
-"""Scripted choices at a decision point: ``keep`` the edge (as the thesis's
-static condition), a uniformly ``random`` legal slot, the ``nearest`` target
-in reach now (else the nearest at all), and ``cost``: the thesis's choice, the
-individually optimal edge on the multi-graph re-weighted by the
-impossible-monitoring table (Algorithm 9)."""
-
-_F = {name: i for i, name in enumerate(SLOT_FEATURES)}
 
 
 class Reassignment:
@@ -180,7 +143,7 @@ class Reassignment:
         self.num_slots = self.n * self.sensors + 1
         self.keep = self.num_slots - 1
         self.observation_size = self.num_slots * len(SLOT_FEATURES) + len(ROBOT_FEATURES)
-        self._limits = _sensor_limits(scenario_, self.n, self.sensors)
+        self._limits = sensor_limits(scenario_, self.n, self.sensors)
         self.done = True
 
     # ------------------------------------------------------------------ episode
@@ -354,81 +317,8 @@ class Reassignment:
 
     # ------------------------------------------------------------- observation
     def observation(self, robot: int | None = None) -> npt.NDArray[np.float32]:
-        """The features of ``robot`` (default: the deciding one), flat float32."""
-        v = self.robot if robot is None else robot
-        interval = next((periodic for u, periodic in self.pending if u == v), False)
-        rows = np.zeros((self.num_slots, len(SLOT_FEATURES)))
-        legal = self.mask(v)
-        rows[:, _F["legal"]] = legal
-        state = self.env.state()[:-1].reshape(self.n, -1)
-        xy, cos_h, sin_h = state[:, :2], state[v, 2], state[v, 3]
-        rel = xy - xy[v]
-        distance = np.hypot(rel[:, 0], rel[:, 1])
-        bearing = np.arctan2(rel[:, 1], rel[:, 0]) - math.atan2(sin_h, cos_h)
-        g, base = self.current, self.base
-        assignment = {a: e for a, e in self.env.assignment.items() if e is not None}
-        graph = evaluate_control_graph(g, assignment, self.env.leader)
-        leader = self.names.index(self.env.leader)
-        unit = 1.0 / g.scale
-        current = self.env.assignment[self.names[v]]
-        positions = self.env.formation_positions
-        lo, hi = np.searchsorted(base.source, [v, v + 1])
-        for e in range(int(lo), int(hi)):
-            u, k = int(base.target[e]), int(base.sensor[e])
-            row = rows[u * self.sensors + k]
-            row[_F["edge"]] = 1.0
-            row[_F["table"]] = float(self.table.entry(v, u, k))
-            now = g.find_edge(v, u, k)
-            if now is not None:
-                w = float(g.edge_weight(now))
-                row[_F["weight"]] = w
-                cost = graph.path_cost[u]
-                row[_F["path_cost"]] = w + (float(cost) * unit if cost is not None else 1e3)
-                hops = graph.hops[u]
-                row[_F["hops"]] = (hops if hops is not None else self.n) + 1
-        for u in range(self.n):
-            if u == v:
-                continue
-            want = positions[u] - positions[v]
-            angle = math.atan2(want[1], want[0])
-            for k in range(self.sensors):
-                row = rows[u * self.sensors + k]
-                row[_F["distance_m"]] = distance[u]
-                row[_F["bearing_sin"]] = math.sin(bearing[u])
-                row[_F["bearing_cos"]] = math.cos(bearing[u])
-                row[_F["desired_separation_m"]] = math.hypot(want[0], want[1])
-                row[_F["desired_bearing_sin"]] = math.sin(angle)
-                row[_F["desired_bearing_cos"]] = math.cos(angle)
-                row[_F["reachable"]] = self._reachable(v, k, distance[u], bearing[u])
-                row[_F["is_leader"]] = float(u == leader)
-        if current is not None:
-            slot = self.slot(current[0], current[1], v)
-            rows[slot, _F["current"]] = 1.0
-            rows[self.keep] = rows[slot]
-            rows[self.keep, _F["legal"]] = 1.0
-        info = self.infos[self.names[v]]
-        own = np.array(
-            [
-                info["frames_lost"] / max(self.env.options.big_loss, 1),
-                info["big_losses"] / 10.0,
-                float(info["team"]["progress"]),
-                float(interval),
-            ]
-        )
-        return np.concatenate([rows.ravel(), own]).astype(np.float32)
-
-    def _reachable(self, v: int, k: int, distance: float, bearing: float) -> float:
-        limits = self._limits[v][k]
-        if limits is None:
-            return 0.0
-        pan_lo, pan_hi, fov_lo, fov_hi, r_lo, r_hi = limits
-        if not r_lo <= distance <= r_hi:
-            return 0.0
-        lo, hi = pan_lo + fov_lo, pan_hi + fov_hi
-        if hi - lo >= 2 * math.pi:
-            return 1.0
-        offset = (bearing - lo) % (2 * math.pi)
-        return float(offset <= hi - lo)
+        """The features of ``robot`` (default: the deciding one): :func:`.features.observe`."""
+        return observe(self, robot)
 
     # ----------------------------------------------------------------- metrics
     def metrics(self) -> dict[str, float]:
@@ -465,59 +355,3 @@ def as_slot(action: Any) -> int | None:
     if isinstance(action, bool) or not isinstance(action, int | np.integer):
         return None
     return int(action)
-
-
-_Limits = tuple[float, float, float, float, float, float]
-
-
-def _sensor_limits(scenario: Any, n: int, sensors: int) -> list[list[_Limits | None]]:
-    """Per robot and sensor position: pan, view (rad) and range (m) limits, ``None`` if absent."""
-    per_robot = [len(scenario.robot_type(i).sensors) for i in range(n)]
-    table: list[list[_Limits | None]] = [[None] * sensors for _ in range(n)]
-    for k in range(sensors):
-        g = SensorGeometry.from_scenario(scenario, [min(k, m - 1) for m in per_robot])
-        for i in range(n):
-            if k < per_robot[i]:
-                table[i][k] = (
-                    float(g.pan_min[i]),
-                    float(g.pan_max[i]),
-                    float(g.fov_min[i]),
-                    float(g.fov_max[i]),
-                    float(g.range_min[i]),
-                    float(g.range_max[i]),
-                )
-    return table
-
-
-def choose(name: str, process: Reassignment, rng: np.random.Generator) -> int:
-    """The slot that the scripted chooser ``name`` (one of :data:`CHOOSERS`) picks now.
-
-    Raises:
-        ScenarioError: An unknown chooser (field ``policy``).
-    """
-    mask = process.mask()
-    v = process.robot
-    if name == "keep":
-        return process.keep
-    if name == "random":
-        return int(rng.choice(np.flatnonzero(mask)))
-    if name == "nearest":
-        obs = process.observation().reshape(-1)[: process.num_slots * len(SLOT_FEATURES)]
-        rows = obs.reshape(process.num_slots, len(SLOT_FEATURES))
-        legal = np.flatnonzero(mask[: process.keep])
-        if legal.size == 0:
-            return process.keep
-        reach = rows[legal, _F["reachable"]] > 0.5
-        pool = legal[reach] if reach.any() else legal
-        return int(pool[np.argmin(rows[pool, _F["distance_m"]])])
-    if name == "cost":
-        try:
-            graph = reassign_targets(process.base, process.env.control_graph(), [v], process.table)
-        except NoLegalControlGraphError:  # the table left no legal graph: nothing better to do
-            return process.keep
-        u, k = graph.target[v], graph.sensor[v]
-        if u is None or k is None:
-            return process.keep
-        slot = int(u) * process.sensors + int(k)
-        return slot if mask[slot] else process.keep
-    raise ScenarioError("policy", f"expected one of {', '.join(CHOOSERS)}, got {name!r}")
