@@ -16,12 +16,12 @@ from __future__ import annotations
 import importlib
 import math
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from formation_env.errors import ScenarioError
+from formation_env.files import save_figure_file
 
 __all__ = ["bar_chart", "formation_chart", "save_figure"]
 
@@ -59,15 +59,7 @@ def save_figure(fig: Any, path: str | os.PathLike[str]) -> Path:
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fmt = target.suffix[1:].lower() or "png"
-    fd, temp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    try:
-        fig.savefig(temp, dpi=100, format=fmt)
-        os.replace(temp, target)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
-    return target
+    return save_figure_file(fig, target, dpi=100, format=fmt)
 
 
 def _bar_data(

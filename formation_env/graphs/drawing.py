@@ -30,12 +30,12 @@ from __future__ import annotations
 import math
 import os
 import sys
-import tempfile
 from collections.abc import Sequence
 from fractions import Fraction
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from formation_env.files import save_figure_file
 from formation_env.graphs.control import ControlGraph, resolve_robot
 from formation_env.graphs.multigraph import MonitoringMultigraph
 
@@ -415,16 +415,7 @@ def save_drawing(
         draw_control_graph(graph, ax, **kwargs)
     else:
         draw_multigraph(graph, ax, **kwargs)
-    target = Path(path)
-    handle, temp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
-        with os.fdopen(handle, "wb") as stream:
-            figure.savefig(stream, format="png", dpi=dpi, bbox_inches="tight")
-        os.chmod(temp, 0o644)
-        os.replace(temp, target)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
+        return save_figure_file(figure, Path(path), format="png", dpi=dpi, bbox_inches="tight")
     finally:
         figure.clear()
-    return target
