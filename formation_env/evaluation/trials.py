@@ -23,7 +23,7 @@ from typing import Any
 from formation_env.baselines import LEADER_KEYS, METRIC_KEYS, run_scripted
 from formation_env.errors import ScenarioError
 from formation_env.scenario import Scenario
-from formation_env.world.noise import NOISE_MODELS
+from formation_env.world.noise import NOISE_MODELS, noise_model
 
 __all__ = [
     "BACKENDS",
@@ -129,14 +129,10 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         ScenarioError: A bad setting of the trial, named.
     """
     params = dict(trial.policy_params)
-    if trial.noise not in NOISE_MODELS:
-        raise ScenarioError(
-            "noise", f"must be one of {', '.join(NOISE_MODELS)}, got {trial.noise!r}"
-        )
     for column, _ in trial.labels:
         if column in TRIAL_COLUMNS:
             raise ScenarioError("labels", f"{column!r} is already a column of every row")
-    detection = NOISE_MODELS[trial.noise]
+    detection = noise_model(trial.noise)
     options: dict[str, Any] = {} if detection is None else {"detection": detection}
     result = run_scripted(
         trial.policy,

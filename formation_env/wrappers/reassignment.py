@@ -48,6 +48,7 @@ import numpy.typing as npt
 
 from formation_env.baselines.controller import FormationController
 from formation_env.baselines.episode import EpisodeRecorder
+from formation_env.baselines.messages import ProtocolStats
 from formation_env.errors import ScenarioError
 from formation_env.graphs.multigraph import MonitoringMultigraph
 from formation_env.graphs.switching import (
@@ -323,13 +324,7 @@ class Reassignment:
     # ----------------------------------------------------------------- metrics
     def metrics(self) -> dict[str, float]:
         """The episode's metrics (keys of :data:`~formation_env.baselines.METRIC_KEYS`)."""
-
-        class _Stats:
-            switches = self.switches
-            cycle_steps = 0
-            disagreements = 0
-
-        return self.recorder.metrics(_Stats())
+        return self.recorder.metrics(ProtocolStats(switches=self.switches))
 
     def per_robot(self) -> dict[str, dict[str, float]]:
         """Per-robot measures of the episode, as ``EpisodeResult.per_robot``."""
