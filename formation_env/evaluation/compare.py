@@ -42,10 +42,10 @@ from formation_env.evaluation.experiments import THRESHOLDS
 from formation_env.evaluation.report import markdown_table, means_table, p_table
 from formation_env.evaluation.summary import summarise, write_csv
 from formation_env.evaluation.trials import (
-    PER_ROBOT_KEYS,
     Trial,
     check_backend,
     map_rows,
+    robot_columns,
     run_trial,
 )
 from formation_env.files import replace_directory
@@ -159,11 +159,8 @@ def run_compare_trial(trial: CompareTrial) -> dict[str, Any]:
         "finished": bool(process.finished),
         "steps": int(process.steps),
     }
-    if trial.focus is not None:
-        robot = process.per_robot().get(trial.focus, {})
-        for key in PER_ROBOT_KEYS:
-            row[f"{trial.focus.lower()}_{key}"] = float(robot.get(key, math.nan))
-    return row
+    focus = [trial.focus] if trial.focus is not None else []
+    return row | robot_columns(process.per_robot(), focus)
 
 
 def compare(

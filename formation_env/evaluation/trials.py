@@ -15,7 +15,7 @@ import importlib
 import json
 import math
 import multiprocessing
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -33,6 +33,7 @@ __all__ = [
     "Trial",
     "check_backend",
     "map_rows",
+    "robot_columns",
     "run_trial",
     "run_trials",
 ]
@@ -169,12 +170,21 @@ def run_trial(trial: Trial) -> dict[str, Any]:
     robots = [trial.focus] if trial.focus is not None else []
     if trial.all_robots:
         robots += [r for r in result.per_robot if r != trial.focus]
-    for robot_name in robots:
-        robot = result.per_robot.get(robot_name, {})
-        prefix = robot_name.lower()
-        for key in PER_ROBOT_KEYS:
-            row[f"{prefix}_{key}"] = float(robot.get(key, math.nan))
-    return row
+    return row | robot_columns(result.per_robot, robots)
+
+
+def robot_columns(
+    per_robot: Mapping[str, Mapping[str, float]], robots: Sequence[str]
+) -> dict[str, float]:
+    """The :data:`PER_ROBOT_KEYS` of each of ``robots`` as ``<name lowercased>_<key>`` columns.
+
+    NaN for a robot without per-robot measures (the leader, or no such robot).
+    """
+    return {
+        f"{name.lower()}_{key}": float(per_robot.get(name, {}).get(key, math.nan))
+        for name in robots
+        for key in PER_ROBOT_KEYS
+    }
 
 
 def check_backend(workers: Any, backend: Any) -> None:
