@@ -11,10 +11,12 @@ Example:
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from formation_env.envs.formation_v0 import FormationEnv
 from formation_env.scenario import Scenario
+
+if TYPE_CHECKING:
+    from formation_env.envs.formation_v0 import FormationEnv
 
 __all__ = ["ENV_ID", "FormationEnv", "env", "parallel_env", "raw_env"]
 
@@ -38,6 +40,8 @@ def parallel_env(
         max_cycles: Steps before the episode is truncated.
         **options: Fields of :class:`formation_env.envs.options.EnvOptions`.
     """
+    from formation_env.envs.formation_v0 import FormationEnv
+
     return FormationEnv(scenario, course, render_mode, max_cycles, **options)
 
 
@@ -53,3 +57,13 @@ def env(**kwargs: Any) -> Any:
     from pettingzoo.utils.conversions import parallel_to_aec
 
     return parallel_to_aec(parallel_env(**kwargs))
+
+
+def __getattr__(name: str) -> Any:
+    # The env class needs PettingZoo; importing this package for its options
+    # and layouts (as the framework-free core does) must not.
+    if name == "FormationEnv":
+        from formation_env.envs.formation_v0 import FormationEnv
+
+        return FormationEnv
+    raise AttributeError(f"module 'formation_env.envs' has no attribute {name!r}")

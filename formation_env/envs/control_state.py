@@ -9,6 +9,7 @@ limits, whether the graph is legal, and the constant part of the observations.
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any
 
@@ -67,6 +68,14 @@ class ControlState:
             if self.targets[v] >= 0:
                 self.desired[v] = self._edge_geometry(v, int(self.targets[v]))
         self._changed()
+
+    def copy(self) -> ControlState:
+        """An independent copy (a new episode starts from a copy of the initial graph)."""
+        other = copy.copy(self)
+        other.targets = self.targets.copy()
+        other.sensors = self.sensors.copy()
+        other.desired = self.desired.copy()
+        return other
 
     def agent_id(self, name: Any, field: str) -> int:
         """Id of the robot called ``name``; raises naming ``field`` when there is none."""

@@ -43,27 +43,23 @@ import numpy.typing as npt
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from formation_env.core.observe import observations, states
+from formation_env.core.teams import TeamBatch
 from formation_env.envs import layout
-from formation_env.envs.control_state import ControlState
-from formation_env.envs.metrics import StepMetrics, formation_metrics, step_infos
+from formation_env.envs.metrics import StepMetrics, step_infos
 from formation_env.envs.options import EnvOptions, resolve_options
 from formation_env.envs.snapshot import Snapshot
 from formation_env.errors import ScenarioError
-from formation_env.graphs.control import ControlGraph, control_graph
-from formation_env.graphs.multigraph import MonitoringMultigraph, monitoring_multigraph
-from formation_env.scenario import LENGTH_UNITS, Scenario
-from formation_env.world.channel import BroadcastChannel, Message
-from formation_env.world.courses import PathFollower, arena_for
-from formation_env.world.faults import FaultState
-from formation_env.world.physics import World
-from formation_env.world.sensing import Readings, clip_pan, sense_unchecked
+from formation_env.graphs.control import ControlGraph
+from formation_env.graphs.multigraph import MonitoringMultigraph
+from formation_env.scenario import Scenario
+from formation_env.world.channel import Message
 
 __all__ = ["FormationEnv"]
 
 __doc__ = (__doc__ or "").replace("OBSERVATION_TABLE", layout.table())
 
 FloatArray = npt.NDArray[np.float64]
-_OBS = {f.name: i for i, f in enumerate(layout.OBSERVATION)}
 
 
 class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
@@ -96,40 +92,27 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.options: EnvOptions = resolve_options(
             scenario, course, render_mode, max_cycles, options
         )
-        opts = self.options
-        self.scenario: Scenario = opts.scenario
+        self.scenario: Scenario = self.options.scenario
         self.render_mode = render_mode
-        self.possible_agents = list(self.scenario.names)
+        # The env is the view of a batch of one team (team 0) of the core.
+        self._core = TeamBatch(self.options, 1)
+        self._graphs = self._core.graphs
+        self.possible_agents = list(self._core.names)
         self.agents: list[str] = []
         self._index = {name: i for i, name in enumerate(self.possible_agents)}
-        self.monitoring_multigraph: MonitoringMultigraph = monitoring_multigraph(self.scenario)
-        self._initial_graph: ControlGraph = control_graph(self.monitoring_multigraph)
-        n = len(self.possible_agents)
-        unit = LENGTH_UNITS[self.scenario.length_unit]
-        self._start = self.monitoring_multigraph.geometry.positions * unit
-        self._radii = np.array([float(self.scenario.robot_type(i).radius) * unit for i in range(n)])
-        self._max_rate = np.array([opts.dynamics[i].max_pan_rate for i in range(n)])
-        self._max_speed = np.array([opts.dynamics[i].max_speed for i in range(n)])
-        self._max_turn = np.array([opts.dynamics[i].max_turn_rate for i in range(n)])
-        self._visibility = np.array(
-            [
-                opts.detection.marker_visibility.get(a, opts.detection.default_visibility)
-                for a in self.possible_agents
-            ]
-        )
-        self._arena = arena_for(opts.course, self._start - self._start[self._initial_graph.leader])
+        self.monitoring_multigraph: MonitoringMultigraph = self._graphs.multigraph
+        self._initial_graph: ControlGraph = self._graphs.initial
+        self._start = self._core.start
+        self._radii = self._core.radii
+        self._arena = self._core.arena
         self.action_spaces = {
             a: spaces.Box(-1.0, 1.0, (3,), dtype=np.float32) for a in self.possible_agents
         }
         self.observation_spaces = {a: layout.observation_space() for a in self.possible_agents}
+        self.state_space = layout.state_space(len(self.possible_agents))
         self._renderer: Any = None
-        self.np_random = np.random.default_rng()
         self._built = False
-        self._has_faults = bool(opts.faults) or opts.random_faults is not None
-        self._all_working = np.ones(n, dtype=bool)
-        self._leader_paused = False
-        self._graph = ControlState(self.monitoring_multigraph, self._start)
-        self._graph.adopt(self._initial_graph)  # the control-graph API works before reset()
+        self._trail: list[FloatArray] = []
 
     # ----------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> spaces.Box:
@@ -142,14 +125,19 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
     # ---------------------------------------------------------- control graph
     @property
+    def _graph(self) -> Any:
+        """Team 0's :class:`~formation_env.envs.control_state.ControlState`."""
+        return self._graphs.states[0]
+
+    @property
     def leader(self) -> str:
         """Name of the current leader."""
-        return self.possible_agents[self._graph.leader]
+        return self.possible_agents[int(self._graphs.leader[0])]
 
     @property
     def assignment(self) -> dict[str, tuple[str, str] | None]:
         """Each robot's current ``(target, sensor)`` by name; ``None`` for the leader."""
-        return self._graph.assignment()
+        return self._graph.assignment()  # type: ignore[no-any-return]
 
     @property
     def has_cycle(self) -> bool:
@@ -157,7 +145,7 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
         Kept up to date as edges change, so reading it every step costs nothing.
         """
-        return self._graph.cyclic
+        return bool(self._graphs.cyclic[0])
 
     @property
     def formation_positions(self) -> np.ndarray:
@@ -171,7 +159,7 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
     def control_graph(self) -> ControlGraph:
         """The current assignment as a costed :class:`ControlGraph` (``legal`` tells if it is)."""
-        return self._graph.control_graph()
+        return self._graph.control_graph()  # type: ignore[no-any-return]
 
     def set_target(self, agent: str, target: str, sensor: str | int | None = None) -> None:
         """Make ``agent`` follow ``target`` with ``sensor`` (default: its cheapest sensor for it).
@@ -185,25 +173,17 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             ScenarioError: Unknown agent, target or sensor, or ``agent == target``.
         """
         v = self._graph.agent_id(agent, "agent")
-        self._graph.set_target(v, self._graph.agent_id(target, "target"), sensor)
-        if self._built:
-            self._frames_lost[v] = 0
-            self._last[v] = 0.0
+        self._core.set_target(0, v, self._graph.agent_id(target, "target"), sensor)
 
     def set_leader(self, leader: str) -> None:
         """Make ``leader`` the leader: it stops following and drives the course from where it is."""
-        v = self._graph.agent_id(leader, "leader")
-        self._graph.set_leader(v)
-        if self._built:
-            offset = self._start[v] - self._start[self._initial_graph.leader]
-            self._follower = PathFollower(self.options.course, offset, 0.0)
-            self._follower.skip_to(self._pos[v])
+        self._core.set_leader(0, self._graph.agent_id(leader, "leader"))
 
     def set_control_graph(self, graph: ControlGraph) -> None:
         """Adopt every edge and the leader of ``graph``."""
         if graph.multigraph.names != self.monitoring_multigraph.names:
             raise ScenarioError("graph", "the control graph belongs to another scenario")
-        if graph.leader != self._graph.leader:
+        if graph.leader != int(self._graphs.leader[0]):
             self.set_leader(self.possible_agents[graph.leader])
         names = self.possible_agents
         for v, (u, k) in enumerate(zip(graph.target, graph.sensor, strict=True)):
@@ -213,7 +193,7 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
     @property
     def leader_paused(self) -> bool:
         """Whether the leader's path follower is held (the leader stands still)."""
-        return self._leader_paused
+        return self._built and bool(self._core.paused[0])
 
     def pause_leader(self, paused: bool = True) -> None:
         """Hold the leader where it is (``True``) or let it drive on along the course.
@@ -224,16 +204,34 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         """
         if not isinstance(paused, bool):
             raise ScenarioError("paused", f"expected True or False, got {paused!r}")
-        self._leader_paused = paused
+        self._require_reset("pause_leader")
+        self._core.set_paused(0, paused)
 
     # ------------------------------------------------------------- messaging
     def broadcast(self, agent: str, payload: Any) -> None:
         """Send ``payload`` from ``agent`` to every other robot over the simulated channel."""
-        self._channel.send(self.possible_agents[self._graph.agent_id(agent, "agent")], payload)
+        name = self.possible_agents[self._graph.agent_id(agent, "agent")]
+        self._require_reset("broadcast")
+        self._core.channels[0].send(name, payload)
 
     def receive(self, agent: str) -> list[Message]:
         """Take the messages in ``agent``'s inbox (each robot sees only its own)."""
-        return self._channel.receive(self.possible_agents[self._graph.agent_id(agent, "agent")])
+        name = self.possible_agents[self._graph.agent_id(agent, "agent")]
+        self._require_reset("receive")
+        return self._core.channels[0].receive(name)
+
+    def _require_reset(self, what: str) -> None:
+        if not self._built:
+            raise ScenarioError(what, "call reset() first")
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The episode's random generator (seeded by :meth:`reset`)."""
+        if not self._built:
+            self.reset()
+        random = self._core._random[0]
+        assert random is not None
+        return random.episode
 
     # ------------------------------------------------------------------ reset
     def reset(
@@ -245,52 +243,12 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         leader at the origin facing +x. ``options`` is accepted for the
         PettingZoo signature and not used yet.
         """
-        if seed is not None or not self._built:
-            self.np_random = np.random.default_rng(seed)
-        self._rng_sense, self._rng_fault, self._rng_channel = self.np_random.spawn(3)
-        opts = self.options
-        n = len(self.possible_agents)
-        graph = self._initial_graph
-        start = self._start - self._start[graph.leader]
-        self._world = World(
-            positions=start,
-            headings=np.zeros(n),
-            radii=self._radii,
-            dynamics=opts.dynamics,
-            obstacles=opts.course.obstacles,
-            arena=self._arena,
-            dt=opts.dt,
-        )
-        self._graph.adopt(self._initial_graph)
-        self._pans = np.clip(
-            self._graph.desired[:, 1], self._graph.geometry.pan_min, self._graph.geometry.pan_max
-        )
-        self._pans[self._graph.targets < 0] = 0.0
-        self._pos, self._head = self._world.positions, self._world.headings
-        self._follower = PathFollower(opts.course, np.zeros(2), 0.0)
-        self._faults = FaultState(
-            self.possible_agents,
-            self._graph.sensor_names,
-            opts.faults,
-            opts.random_faults,
-            self._rng_fault,
-            opts.dt,
-        )
-        self._channel = BroadcastChannel(self.possible_agents, opts.channel, self._rng_channel)
-        self._frames_lost = np.zeros(n, dtype=np.int64)
-        self._little = np.zeros(n, dtype=np.int64)
-        self._big = np.zeros(n, dtype=np.int64)
-        self._last = np.zeros((n, 2))
-        self._detector = np.ones((n, n), dtype=bool)  # per (observer, target): fired last frame
-        self._step = 0
-        self._leader_paused = False
-        self._trail: list[FloatArray] = []
+        self._core.reset([seed])
         self._built = True
         self.agents = list(self.possible_agents)
-        self._readings = self._sense()
-        self._update_losses(self._readings)
-        observations = self._observations(self._readings)
-        infos = self._infos(self._readings, self._metrics())
+        self._trail = []
+        observations = self._observations()
+        infos = self._infos(self._core.metrics.team(0))
         if self.render_mode == "human":
             self.render()
         return observations, infos
@@ -308,50 +266,19 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         """Advance one step of ``dt`` seconds with every agent's action."""
         if not self.agents:
             raise ScenarioError("step", "the episode is over; call reset()")
-        command = self._commands(actions)
-        opts = self.options
-        self._channel.step()
-        time = self._step * opts.dt
-        if self._has_faults:
-            self._faults.step(time, self._pans, self._graph.sensors)
-            self._channel.set_muted(self._faults.muted())
-        forward = command[:, 0] * self._max_speed
-        turn = command[:, 1] * self._max_turn
-        if not opts.leader_agent:
-            lead = self._graph.leader
-            if self._leader_paused:
-                forward[lead] = turn[lead] = 0.0
-            else:
-                forward[lead], turn[lead] = self._follower.command(
-                    self._pos[lead], float(self._head[lead])
-                )
-        self._pans = clip_pan(
-            self._pans,
-            command[:, 2] * self._max_rate,
-            opts.dt,
-            self._graph.geometry,
-            self._max_rate,
-        )
-        if self._has_faults:
-            stuck = self._faults.stuck_pan()
-            self._pans = np.where(np.isnan(stuck), self._pans, stuck)
-        self._world.advance(forward, turn)
-        self._pos, self._head = self._world.positions, self._world.headings
-        self._step += 1
-        readings = self._sense()
-        self._readings = readings
-        self._update_losses(readings)
-        metrics = self._metrics()
-        observations = self._observations(readings)
+        core = self._core
+        core.advance(self._commands(actions)[None])
+        metrics = core.metrics.team(0)
+        observations = self._observations()
         rewards = dict(zip(self.agents, (-metrics.position_error_m).tolist(), strict=True))
-        done = bool(self._follower.done)
-        truncated = self._step >= opts.max_cycles
+        done = bool(core.finished[0])
+        truncated = bool(core.truncated[0])
         terminations = dict.fromkeys(self.agents, done)
         truncations = dict.fromkeys(self.agents, truncated and not done)
-        infos = self._infos(readings, metrics)
-        if len(self._trail) >= opts.trail_length:
+        infos = self._infos(metrics)
+        if len(self._trail) >= self.options.trail_length:
             self._trail.pop(0)
-        self._trail.append(self._pos)
+        self._trail.append(core.world.positions[0].copy())
         if done or truncated:
             self.agents = []
         if self.render_mode == "human":
@@ -360,25 +287,15 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
     # ----------------------------------------------------------------- state
     def state(self) -> np.ndarray:
-        """Global state for centralised training (see ``layout.STATE_PER_ROBOT``)."""
-        w = self._world
-        r = self._readings
-        pos, head = w.positions, w.headings
-        blocks = np.column_stack(
-            [
-                pos[:, 0],
-                pos[:, 1],
-                np.cos(head),
-                np.sin(head),
-                w.speeds,
-                w.turn_rates,
-                self._pans,
-                r.detected.astype(np.float64),
-                self._frames_lost,
-                self._graph.targets,
-            ]
-        )
-        return np.append(blocks.ravel(), self._graph.leader).astype(np.float32)
+        """Global state for centralised training, in :attr:`state_space`.
+
+        Per robot in id order the block of ``layout.STATE_PER_ROBOT`` (position,
+        heading's cosine and sine, speed, turn rate, pan, detected, frames
+        lost, target id), then the leader's id.
+        """
+        self._require_reset("state")
+        state: np.ndarray = states(self._core)[0]
+        return state
 
     # ---------------------------------------------------------------- render
     def render(self) -> np.ndarray | None:
@@ -402,30 +319,32 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
     def snapshot(self) -> Snapshot:
         """The current state as the renderer sees it."""
-        w = self._world
-        g = self._graph.geometry
+        self._require_reset("snapshot")
+        core = self._core
+        g = core.graphs.limits
         trails = (
             np.stack(self._trail, axis=1) if self._trail else np.zeros((len(self._radii), 0, 2))
         )
+        step = int(core.steps[0])
         return Snapshot(
             names=tuple(self.possible_agents),
-            positions=w.positions,
-            headings=w.headings,
+            positions=core.world.positions[0].copy(),
+            headings=core.world.headings[0].copy(),
             radii=self._radii,
-            pans=self._pans.copy(),
-            fov=np.column_stack([g.fov_min, g.fov_max]),
-            ranges=np.column_stack([g.range_min, g.range_max]),
-            targets=self._graph.targets.copy(),
-            leader=self._graph.leader,
-            detected=self._readings.detected.copy(),
-            lost=self._frames_lost > self.options.little_loss,
+            pans=core.pans[0].copy(),
+            fov=np.column_stack([g.fov_min[0], g.fov_max[0]]),
+            ranges=np.column_stack([g.range_min[0], g.range_max[0]]),
+            targets=core.graphs.targets[0].copy(),
+            leader=int(core.graphs.leader[0]),
+            detected=core.readings.detected[0].copy(),
+            lost=core.frames_lost[0] > self.options.little_loss,
             faulty=np.array(self._fault_flags(), dtype=bool),
             obstacles=tuple(np.array(o.vertices) for o in self.options.course.obstacles),
-            course=np.asarray(self._follower.path, dtype=np.float64),
+            course=np.asarray(core.followers[0].path, dtype=np.float64),
             trails=trails,
             arena=self._arena,
-            time=self._step * self.options.dt,
-            step=self._step,
+            time=step * self.options.dt,
+            step=step,
             title=f"{self.scenario.name} / {self.options.course.name}",
         )
 
@@ -442,7 +361,7 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
 
     # -------------------------------------------------------------- internals
     def _fault_flags(self) -> list[bool]:
-        faulty = {name for name, _, _ in self._faults.active_faults()}
+        faulty = {name for name, _, _ in self._core.faults[0].active_faults()}
         return [a in faulty for a in self.possible_agents]
 
     def _commands(self, actions: Mapping[str, Any]) -> FloatArray:
@@ -474,92 +393,28 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
                 )
         raise AssertionError("unreachable: some action was invalid")  # pragma: no cover
 
-    def _sense(self) -> Readings:
-        geometry = self._graph.geometry
-        bursty = self.options.detection.miss_correlation > 0.0
-        if bursty:
-            rows = np.flatnonzero(self._graph.targets >= 0)
-            pairs = (rows, self._graph.targets[rows])
-            previous = np.ones(len(self._pos), dtype=bool)
-            previous[rows] = self._detector[pairs]
-        readings = sense_unchecked(
-            self._pos,
-            self._head,
-            self._pans,
-            geometry,
-            self._graph.targets,
-            self.options.segments,
-            self._faults.working(self._graph.sensors) if self._has_faults else self._all_working,
-            self._visibility,
-            self.options.detection,
-            self._rng_sense,
-            geometry.body_radius,
-            previous if bursty else None,
-        )
-        if bursty:
-            self._detector[pairs] = readings.detector[rows]
-        return readings
-
-    def _update_losses(self, readings: Readings) -> None:
-        seen = readings.detected
-        following = self._graph.targets >= 0
-        self._frames_lost = np.where(seen | ~following, 0, self._frames_lost + 1)
-        opts = self.options
-        self._little += (self._frames_lost == opts.little_loss + 1) & following
-        self._big += (self._frames_lost == opts.big_loss + 1) & following
-        self._last[seen, 0] = readings.distance[seen]
-        self._last[seen, 1] = readings.bearing[seen]
-
-    def _metrics(self) -> StepMetrics:
-        opts = self.options
-        return formation_metrics(
-            self._pos,
-            float(self._head[self._graph.leader]),
-            self._graph.target_or_self,
-            self._graph.follows,
-            self._graph.offsets,
-            self._graph.desired,
-            leader=self._graph.leader,
-            connected=self._graph.legal
-            and bool(np.all(self._frames_lost[self._graph.follows] <= opts.big_loss)),
-            legal=self._graph.legal,
-            distance_tolerance=opts.distance_tolerance,
-            angle_tolerance=opts.angle_tolerance,
-        )
-
-    def _observations(self, readings: Readings) -> dict[str, np.ndarray]:
-        seen = readings.detected
-        obs = self._graph.static_obs.copy()
-        obs[:, _OBS["detected"]] = seen
-        obs[:, _OBS["separation"]] = np.where(seen, readings.distance, 0.0)
-        obs[:, _OBS["bearing"]] = np.where(seen, readings.bearing, 0.0)
-        obs[:, _OBS["pan"]] = self._pans
-        obs[:, _OBS["frames_lost"]] = self._frames_lost
-        obs[:, _OBS["speed"]] = self._world.speeds
-        obs[:, _OBS["turn_rate"]] = self._world.turn_rates
-        obs[:, _OBS["inbox"]] = self._channel.pending_counts()
-        obs[:, _OBS["last_separation"]] = self._last[:, 0]
-        obs[:, _OBS["last_bearing"]] = self._last[:, 1]
-        out = obs.astype(np.float32)
+    def _observations(self) -> dict[str, np.ndarray]:
+        out = observations(self._core)[0]
         return {a: out[i] for i, a in enumerate(self.agents)}
 
-    def _infos(self, readings: Readings, metrics: StepMetrics) -> dict[str, dict[str, Any]]:
+    def _infos(self, metrics: StepMetrics) -> dict[str, dict[str, Any]]:
+        core = self._core
         faults: dict[str, list[tuple[str, str | None]]] = {}
-        for name, kind, sensor in self._faults.active_faults() if self._has_faults else ():
+        for name, kind, sensor in core.faults[0].active_faults() if core.has_faults else ():
             faults.setdefault(name, []).append((kind, sensor))
         team = {
             "connected": metrics.connected,
             "legal": metrics.legal,
             "leader": self.leader,
-            "progress": self._follower.progress,
+            "progress": core.followers[0].progress,
         }
         return step_infos(
             self.agents,
             self._graph.edge_names,
-            readings.detected,
-            self._frames_lost,
-            self._little,
-            self._big,
+            core.readings.detected[0],
+            core.frames_lost[0],
+            core.little_losses[0],
+            core.big_losses[0],
             faults,
             metrics,
             team,

@@ -8,12 +8,22 @@ vector cannot drift apart.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from gymnasium import spaces
 
-__all__ = ["OBSERVATION", "STATE_PER_ROBOT", "Field", "obs_index", "observation_space", "table"]
+if TYPE_CHECKING:
+    from gymnasium import spaces
+
+__all__ = [
+    "OBSERVATION",
+    "STATE_PER_ROBOT",
+    "Field",
+    "obs_index",
+    "observation_space",
+    "state_space",
+    "table",
+]
 
 
 class Field(NamedTuple):
@@ -86,8 +96,25 @@ def obs_index(name: str) -> int:
 
 def observation_space() -> spaces.Box:
     """The per-agent observation space (float32)."""
+    from gymnasium import spaces
+
     low = np.array([f.low for f in OBSERVATION], dtype=np.float32)
     high = np.array([f.high for f in OBSERVATION], dtype=np.float32)
+    return spaces.Box(low, high, dtype=np.float32)
+
+
+def state_space(n: int) -> spaces.Box:
+    """The global state's space for ``n`` robots: ``10 n + 1`` float32 values.
+
+    Per robot the block of :data:`STATE_PER_ROBOT`, then the leader's id;
+    bounds as the observation's (positions within ``+-1000`` m, ids from -1).
+    """
+    from gymnasium import spaces
+
+    block_low = [-_FAR, -_FAR, -1.0, -1.0, -_FAST, -_FAST, -2 * _PI, 0.0, 0.0, -1.0]
+    block_high = [_FAR, _FAR, 1.0, 1.0, _FAST, _FAST, 2 * _PI, 1.0, _MANY, n - 1.0]
+    low = np.array([*(block_low * n), 0.0], dtype=np.float32)
+    high = np.array([*(block_high * n), n - 1.0], dtype=np.float32)
     return spaces.Box(low, high, dtype=np.float32)
 
 

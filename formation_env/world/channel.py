@@ -122,6 +122,7 @@ class BroadcastChannel:
         self._flights: deque[_Flight] = deque()
         self._inboxes: list[list[Message]] = [[] for _ in self.names]
         self._sent = self._dropped = self._delivered = self._lost = 0
+        self._waiting = 0  # messages in all inboxes
 
     @property
     def clock(self) -> int:
@@ -193,6 +194,7 @@ class BroadcastChannel:
             receivers = np.flatnonzero(flight.heard).tolist()
             for j in receivers:
                 self._inboxes[j].append(message)
+            self._waiting += len(receivers)
             self._delivered += len(receivers)
             self._lost += len(self.names) - 1 - len(receivers)
 
@@ -205,7 +207,13 @@ class BroadcastChannel:
         j = self._robot(name, "name")
         inbox = self._inboxes[j]
         self._inboxes[j] = []
+        self._waiting -= len(inbox)
         return inbox
+
+    @property
+    def waiting(self) -> int:
+        """Number of messages waiting in all inboxes together (0: nothing to read)."""
+        return self._waiting
 
     def pending_counts(self) -> list[int]:
         """Inbox sizes of every robot, in name order (without clearing them)."""

@@ -41,7 +41,7 @@ try:  # The batch API is new and marked experimental; fall back to per-body call
 except ImportError:  # pragma: no cover - pymunk < 6.6
     _BATCH = None
 
-__all__ = ["COLLISION_SLOP", "DRIVE_ACCELERATION", "WALL_THICKNESS", "World"]
+__all__ = ["COLLISION_SLOP", "DRIVE_ACCELERATION", "WALL_THICKNESS", "World", "limit_commands"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -76,6 +76,24 @@ def _array(name: str, value: Any, shape: tuple[int, ...]) -> FloatArray:
     if not np.isfinite(array).all():
         raise ScenarioError(name, f"expected finite numbers, got {array.tolist()!r}")
     return array
+
+
+def limit_commands(
+    forward: FloatArray, turn: FloatArray, speeds: FloatArray, turns: FloatArray, limits: Any
+) -> tuple[FloatArray, FloatArray]:
+    """Commanded speeds and turn rates after the robots' limits, for arrays of any shape.
+
+    Clips to ``[-max, max]`` and to the acceleration window around the current
+    value: since speeds stay within their limits, that is clipping to the
+    window's part within them. ``limits`` has the per-robot ``_max_speed``,
+    ``_max_turn``, ``_dv`` and ``_dw`` (the largest change in one step) that
+    broadcast against the commands; m/s and rad/s.
+    """
+    f = np.minimum(forward, np.minimum(speeds + limits._dv, limits._max_speed))
+    np.maximum(f, np.maximum(speeds - limits._dv, -limits._max_speed), out=f)
+    w = np.minimum(turn, np.minimum(turns + limits._dw, limits._max_turn))
+    np.maximum(w, np.maximum(turns - limits._dw, -limits._max_turn), out=w)
+    return f, w
 
 
 def _convex(points: Sequence[tuple[float, float]]) -> bool:
@@ -251,6 +269,7 @@ class World:
         layout = _BATCH.get_body_layout(self._set_fields)
         self._set_buf = np.zeros((self._rows, layout.float_stride))
         v, w = layout[vel][0], layout[ang][0]
+        self._set_fields_index = (v, w)
         self._set_robot_v = self._set_buf[:n, v : v + 2]
         self._set_robot_w = self._set_buf[:n, w]
         self._set_drive_vx = self._set_buf[n : 2 * n, v]
@@ -348,14 +367,7 @@ class World:
             forward: ``(N,)`` finite float64 forward speeds, m/s.
             turn: ``(N,)`` finite float64 turn rates, rad/s.
         """
-        f, w = forward, turn
-        # Speeds stay within their limits, so clipping to the limits and then to
-        # the acceleration window is clipping to the window's part within them.
-        speeds, turns = self._speeds, self._turns
-        f = np.minimum(f, np.minimum(speeds + self._dv, self._max_speed))
-        np.maximum(f, np.maximum(speeds - self._dv, -self._max_speed), out=f)
-        w = np.minimum(w, np.minimum(turns + self._dw, self._max_turn))
-        np.maximum(w, np.maximum(turns - self._dw, -self._max_turn), out=w)
+        f, w = limit_commands(forward, turn, self._speeds, self._turns, self)
         self._speeds = f
         self._turns = w
         # A drive velocity set now moves the robot during the next substep, while

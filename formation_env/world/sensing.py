@@ -28,10 +28,12 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,11 +53,14 @@ from formation_env.world.sight import (
 
 __all__ = [
     "Readings",
+    "SensingFrame",
     "SensorGeometry",
+    "SensorLimits",
     "clip_pan",
     "line_of_sight",
     "marker_visibility",
     "sense",
+    "sense_teams",
     "sense_unchecked",
     "wrap_angle",
 ]
@@ -341,39 +346,138 @@ def sense_unchecked(
     radii: FloatArray,
     previous: BoolArray | None = None,
 ) -> Readings:
-    """:func:`sense` without argument checks, for callers whose arrays are known good.
+    """:func:`sense` without argument checks: one team through :func:`sense_teams`.
 
     The arguments are those of :func:`sense` as float64 (``targets``: intp,
-    ``working``: bool) arrays of the right shapes; ``radii`` is required. The
-    environment calls this every step with arrays it built itself.
+    ``working``: bool) arrays of the right shapes; ``radii`` is required.
     """
-    index, heading, pan, body, marker = targets, headings, pans, radii, visibility
-    points = positions
-    n = points.shape[0]
+    frame = SensingFrame(
+        positions[None],
+        headings[None],
+        pans[None],
+        targets[None],
+        working[None],
+        None if previous is None else previous[None],
+    )
+    readings = sense_teams(frame, geometry, radii, visibility, segments, model, (rng,))
+    return Readings(*(getattr(readings, f.name)[0] for f in dataclasses.fields(Readings)))
+
+
+@dataclass(frozen=True, eq=False)
+class SensingFrame:
+    """Where every team's robots are and look this step; arrays of shape ``(B, N)``.
+
+    Attributes:
+        positions: ``(B, N, 2)`` robot centres, m.
+        headings: Headings, rad.
+        pans: Pan of each active sensor from the heading, rad.
+        targets: Index of each robot's target within its team, ``-1`` for none.
+        working: Whether each active sensor works (alive and not blinded).
+        previous: Whether each detector fired last frame for the same target
+            (``Readings.detector``), or ``None`` for no history.
+    """
+
+    positions: FloatArray
+    headings: FloatArray
+    pans: FloatArray
+    targets: IntArray
+    working: BoolArray
+    previous: BoolArray | None = None
+
+
+class SensorLimits(Protocol):
+    """Field-of-view and range limits of the active sensors, broadcasting to ``(B, N)``.
+
+    :class:`SensorGeometry` is one (shape ``(N,)``, one team); the batched
+    core keeps ``(B, N)`` arrays of the same names.
+    """
+
+    @property
+    def fov_min(self) -> FloatArray:
+        """Lowest angle from the sensor axis in view, rad."""
+
+    @property
+    def fov_max(self) -> FloatArray:
+        """Highest angle from the sensor axis in view, rad."""
+
+    @property
+    def range_min(self) -> FloatArray:
+        """Shortest distance measured, m."""
+
+    @property
+    def range_max(self) -> FloatArray:
+        """Longest distance measured, m."""
+
+
+class PanLimits(Protocol):
+    """Pan limits of the active sensors (rad): ``(N,)`` for one team, ``(B, N)`` for a batch."""
+
+    @property
+    def pan_min(self) -> FloatArray:
+        """Lowest pan from the heading, rad."""
+
+    @property
+    def pan_max(self) -> FloatArray:
+        """Highest pan from the heading, rad."""
+
+
+def sense_teams(
+    frame: SensingFrame,
+    limits: SensorLimits,
+    radii: FloatArray,
+    visibility: FloatArray,
+    segments: FloatArray,
+    model: DetectionModel,
+    rngs: Sequence[np.random.Generator],
+) -> Readings:
+    """Sense every robot's target in ``B`` teams at once; :class:`Readings` of ``(B, N)``.
+
+    The same model as :func:`sense`, team by team: every value is computed
+    element by element, so team ``b``'s readings are bit for bit those of the
+    team sensed alone. Each team draws from its own generator ``rngs[b]``:
+    ``N`` uniforms, then ``2N`` standard normals, whoever is visible.
+
+    Args:
+        frame: Positions, headings, pans, targets, working sensors (and the
+            detectors' last state) of every team.
+        limits: The active sensors' limits.
+        radii: ``(N,)`` body radii for occlusion, m.
+        visibility: ``(N,)`` marker visibility of each robot as a target.
+        segments: ``(S, 2, 2)`` obstacle segments, m (the same for every team).
+        model: The detection model.
+        rngs: One generator per team.
+    """
+    index, heading, pan = frame.targets, frame.headings, frame.pans
+    b, n = index.shape
     # Index -1 (no target) picks the last robot; every such row is masked by ``has``.
     has = index >= 0
-    z = _complex(points)
-    v = z[index] - z
+    z = _complex(frame.positions)
+    v = np.take_along_axis(z, index, axis=1) - z
     true_distance = np.abs(v)
     true_bearing = wrap_angle(np.arctan2(v.imag, v.real) - heading)
     axis = wrap_angle(true_bearing - pan)
-    in_view = has & (axis >= geometry.fov_min) & (axis <= geometry.fov_max)
-    in_range = has & (true_distance >= geometry.range_min) & (true_distance <= geometry.range_max)
-    clear = _clear(z, v, body, index, has, segments)
-    visible = in_range & in_view & clear & working
+    in_view = has & (axis >= limits.fov_min) & (axis <= limits.fov_max)
+    in_range = has & (true_distance >= limits.range_min) & (true_distance <= limits.range_max)
+    clear = _clear(z, v, radii, index, has, segments)
+    visible = in_range & in_view & clear & frame.working
     excess = np.maximum(true_distance - model.knee, 0.0)
-    chance = (model.base_probability * marker[index]) * np.exp(excess * (-1.0 / model.falloff))
+    chance = (model.base_probability * visibility[index]) * np.exp(excess * (-1.0 / model.falloff))
     probability = chance * visible
 
-    draws = rng.random(n)
-    noise = rng.standard_normal(2 * n)
+    draws = np.empty((b, n))
+    noise = np.empty((b, 2 * n))
+    for k, rng in enumerate(rngs):
+        rng.random(out=draws[k])
+        rng.standard_normal(out=noise[k])
     rho = model.miss_correlation
-    if rho > 0.0 and previous is not None:
-        chance = chance * (1.0 - rho) + rho * previous
+    if rho > 0.0 and frame.previous is not None:
+        chance = chance * (1.0 - rho) + rho * frame.previous
     detector = draws < chance
     detected = visible & detector
-    distance = np.where(detected, true_distance * (1.0 + model.distance_noise * noise[:n]), np.nan)
-    bearing = wrap_angle(true_bearing + model.bearing_noise * noise[n:])
+    distance = np.where(
+        detected, true_distance * (1.0 + model.distance_noise * noise[:, :n]), np.nan
+    )
+    bearing = wrap_angle(true_bearing + model.bearing_noise * noise[:, n:])
     bearing[~detected] = np.nan
     if not has.all():
         true_distance[~has] = np.nan
@@ -397,7 +501,7 @@ def clip_pan(
     pans: FloatArray,
     rate_cmd: FloatArray,
     dt: float,
-    geometry: SensorGeometry,
+    geometry: PanLimits,
     max_rate: FloatArray,
     stuck: FloatArray | None = None,
 ) -> FloatArray:
@@ -407,15 +511,20 @@ def clip_pan(
     and the new pan clipped to ``[pan_min, pan_max]`` (a pan outside the
     limits, e.g. after switching sensors, snaps to the nearest limit).
 
+    This is the one place where pans move: the env and the batched core both
+    call it, with ``(N,)`` arrays for one team or ``(B, N)`` for a batch.
+
     Args:
-        pans: Current pans from the heading, shape (N,), rad.
-        rate_cmd: Commanded pan rates, shape (N,), rad/s.
+        pans: Current pans from the heading, the shape of ``geometry.pan_min``, rad.
+        rate_cmd: Commanded pan rates, the same shape, rad/s.
         dt: Step length, s.
-        geometry: Limits of the active sensors.
-        max_rate: Largest pan rate of each head, shape (N,), rad/s.
-        stuck: Optional pan each head is stuck at (NaN: free), shape (N,),
-            rad, as :meth:`~formation_env.world.faults.FaultState.stuck_pan`
-            gives; a stuck head stays there (clipped to its limits).
+        geometry: Limits of the active sensors (:class:`SensorGeometry`, or
+            the batch's ``(B, N)`` limits).
+        max_rate: Largest pan rate of each robot's head, shape (N,), rad/s.
+        stuck: Optional pan each head is stuck at (NaN: free), the shape of
+            ``pans``, rad, as :meth:`~formation_env.world.faults.FaultState.stuck_pan`
+            gives; a stuck head stays there, within its limits (a fault's
+            angle beyond them holds the head at the nearest limit).
 
     Raises:
         ScenarioError: ``dt`` is not a positive finite number, or an array
@@ -428,14 +537,22 @@ def clip_pan(
     """
     if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
         raise ScenarioError("dt", f"expected a positive finite step in seconds, got {dt!r}")
-    n = geometry.n
-    pan = _vector(pans, n, "pans")
-    limit = _vector(max_rate, n, "max_rate")
+    shape = np.shape(geometry.pan_min)
+    pan = _shaped(pans, shape, "pans")
+    limit = _shaped(max_rate, shape[-1:], "max_rate")
     # np.minimum/np.maximum: the same clipping as np.clip, several times faster on small arrays.
-    rate = np.maximum(np.minimum(_vector(rate_cmd, n, "rate_cmd"), limit), -limit)
+    rate = np.maximum(np.minimum(_shaped(rate_cmd, shape, "rate_cmd"), limit), -limit)
     moved = pan + rate * dt
     if stuck is not None:
-        held = _vector(stuck, n, "stuck")
+        held = _shaped(stuck, shape, "stuck")
         moved = np.where(np.isnan(held), moved, held)
     result: FloatArray = np.maximum(np.minimum(moved, geometry.pan_max), geometry.pan_min)
     return result
+
+
+def _shaped(value: object, shape: tuple[int, ...], name: str) -> FloatArray:
+    """Return ``value`` as a float array of ``shape``, or raise naming ``name``."""
+    array: FloatArray = np.asarray(value, dtype=np.float64)
+    if array.shape != shape:
+        raise ScenarioError(name, f"expected an array of shape {shape}, got shape {array.shape}")
+    return array

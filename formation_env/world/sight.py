@@ -58,21 +58,23 @@ def _clear(
 ) -> BoolArray:
     """Line-of-sight test for valid inputs; rows without target come out False.
 
-    Points are complex numbers; robot ``i`` looks along ``v[i] = z[t] - z[i]``.
+    Points are complex numbers of shape ``(..., N)`` (any leading batch
+    shape, one team per row); robot ``i`` looks along ``v[i] = z[t] - z[i]``.
     For every robot ``h``, ``(z[i] - z[h]) * conj(v[i])`` holds ``dot`` (real
     part) and ``cross`` (imaginary part); ``h`` blocks when
     ``-|v|^2 < dot < 0`` and ``cross^2 < r_h^2 |v|^2``. The robot itself
     (``dot == 0``) and its target (whose ``dot`` *is* ``-|v|^2``) fall out exactly.
+    Every team's result is computed element by element, so it does not depend
+    on the other rows of the batch.
     """
-    n = z.shape[0]
-    back = np.conj(v)[:, None]
-    product = np.subtract.outer(z, z) * back
+    back = np.conj(v)[..., None]
+    product = (z[..., :, None] - z[..., None, :]) * back
     dot = product.real
-    negative_length2 = dot[np.arange(n), targets][:, None]
+    negative_length2 = np.take_along_axis(dot, targets[..., None], axis=-1)
     cross = product.imag
     blocking = (dot < 0) & (dot > negative_length2)
     blocking &= cross * cross < negative_length2 * -(radii * radii)
-    clear: BoolArray = has & ~blocking.any(axis=1)
+    clear: BoolArray = np.asarray(has & ~blocking.any(axis=-1))
     if segments.shape[0]:
         clear &= ~_crosses(z, back, targets, _complex(segments))
     return clear
@@ -84,7 +86,7 @@ def _crosses(
     targets: IntArray,
     ends: NDArray[np.complex128],
 ) -> BoolArray:
-    """(N,): whether the sight line ``z -> z[targets]`` meets any segment ``ends[s]``.
+    """(..., N): whether the sight line ``z -> z[targets]`` meets any segment ``ends[s]``.
 
     Touching counts: each segment's ends must not lie strictly on one side of
     the other's line. Collinear pairs meet only if their bounding boxes overlap.
@@ -92,23 +94,23 @@ def _crosses(
     c = ends[:, 0]
     d = ends[:, 1]
     wall = np.conj(d - c)
-    from_c = np.subtract.outer(z, c)
+    from_c = z[..., None] - c
     side_a = (from_c * wall).imag  # sides of the sight line's ends of segment s
-    side_b = side_a[targets]
+    side_b = np.take_along_axis(side_a, targets[..., None], axis=-2)
     side_c = (from_c * back).imag  # sides of the segment's ends of sight line i
-    side_d = (np.subtract.outer(z, d) * back).imag
+    side_d = ((z[..., None] - d) * back).imag
     worst = np.maximum(side_a * side_b, side_c * side_d)
     meets = worst <= 0
     touching = worst == 0  # rare: an end exactly on the other line, or collinear
     if touching.any():
         collinear = touching & (side_a == 0) & (side_b == 0)
-        a = z[:, None]
-        b = z[targets][:, None]
+        a = z[..., None]
+        b = np.take_along_axis(z, targets, axis=-1)[..., None]
         overlap = _overlap(a.real, b.real, c.real, d.real) & _overlap(
             a.imag, b.imag, c.imag, d.imag
         )
         meets &= ~collinear | overlap
-    result: BoolArray = meets.any(axis=1)
+    result: BoolArray = np.asarray(meets.any(axis=-1))
     return result
 
 

@@ -256,14 +256,14 @@ def test_paused_leader_stands_still_and_drives_on_when_released() -> None:
     assert env.leader_paused
     for _ in range(30):
         env.step(still)
-    x0 = env._world.positions[lead, 0]
+    x0 = env.state()[lead * 10]
     for _ in range(10):
         env.step(still)
-    assert env._world.positions[lead, 0] == pytest.approx(x0, abs=1e-3)
+    assert env.state()[lead * 10] == pytest.approx(x0, abs=1e-3)
     env.pause_leader(False)
     for _ in range(20):
         env.step(still)
-    assert env._world.positions[lead, 0] > x0 + 0.05 > moving
+    assert env.state()[lead * 10] > x0 + 0.05 > moving
     with pytest.raises(ScenarioError, match=r"^paused:"):
         env.pause_leader(1)
     env.reset(seed=0)

@@ -1,0 +1,131 @@
+"""Formation metrics of every team of a batch at once.
+
+Errors are measured as the thesis measured them (Section 5.1): against the
+ideal place of each follower relative to its target, in the frame of the
+direction of movement (the leader's heading). Rewards, infos and the
+evaluation all read these, so their numbers agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+
+from formation_env.world.angles import wrap_angle
+
+if TYPE_CHECKING:
+    from formation_env.core.graphs import TeamGraphs
+    from formation_env.envs.options import EnvOptions
+
+__all__ = ["StepMetrics", "TeamMetrics", "team_metrics"]
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    """Formation metrics of one team and step; per robot arrays are 0 for the leader.
+
+    Attributes:
+        position_error_m: Distance from the follower's ideal place, m.
+        distance_error_m: ``|separation - desired separation|``, m.
+        angle_error_rad: ``|bearing - desired bearing|`` in the leader's frame, rad.
+        in_distance: Distance error within the tolerance.
+        in_angle: Angle error within the tolerance.
+        leader_offset_m: ``(N, 2)`` each robot's place relative to the leader
+            in the leader's frame (x ahead, y to the left), m: what the
+            thesis's average-formation figures plot (Figures 5.6, 5.10).
+        connected: The graph is legal and no follower is in a big loss.
+        legal: Every follower has a path to the leader.
+    """
+
+    position_error_m: FloatArray
+    distance_error_m: FloatArray
+    angle_error_rad: FloatArray
+    in_distance: BoolArray
+    in_angle: BoolArray
+    leader_offset_m: FloatArray
+    connected: bool
+    legal: bool
+
+
+@dataclass(frozen=True)
+class TeamMetrics:
+    """:class:`StepMetrics` of every team: ``(B, N)`` arrays, ``(B,)`` flags."""
+
+    position_error_m: FloatArray
+    distance_error_m: FloatArray
+    angle_error_rad: FloatArray
+    in_distance: BoolArray
+    in_angle: BoolArray
+    leader_offset_m: FloatArray
+    connected: BoolArray
+    legal: BoolArray
+
+    def team(self, b: int) -> StepMetrics:
+        """Team ``b``'s metrics."""
+        return StepMetrics(
+            self.position_error_m[b],
+            self.distance_error_m[b],
+            self.angle_error_rad[b],
+            self.in_distance[b],
+            self.in_angle[b],
+            self.leader_offset_m[b],
+            bool(self.connected[b]),
+            bool(self.legal[b]),
+        )
+
+
+def team_metrics(
+    positions: FloatArray,
+    headings: FloatArray,
+    graphs: TeamGraphs,
+    frames_lost: npt.NDArray[np.int64],
+    options: EnvOptions,
+) -> TeamMetrics:
+    """Errors of every follower of every team against its current edge.
+
+    Args:
+        positions: ``(B, N, 2)`` robot positions, m.
+        headings: ``(B, N)`` headings, rad.
+        graphs: The teams' control graphs.
+        frames_lost: ``(B, N)`` consecutive frames each follower has lost its target.
+        options: Tolerances (``distance_tolerance`` m, ``angle_tolerance``
+            rad) and ``big_loss`` (frames).
+    """
+    b = positions.shape[0]
+    rows = np.arange(b)
+    lead = graphs.leader
+    lead_heading = headings[rows, lead]
+    target = np.take_along_axis(positions, graphs.target_or_self[:, :, None], axis=1)
+    rel = target - positions
+    distance = np.hypot(rel[..., 0], rel[..., 1])
+    bearing = np.arctan2(rel[..., 1], rel[..., 0]) - lead_heading[:, None]
+    c, s = np.cos(lead_heading), np.sin(lead_heading)
+    rotation = np.empty((b, 2, 2))
+    rotation[:, 0, 0] = c
+    rotation[:, 0, 1] = s
+    rotation[:, 1, 0] = -s
+    rotation[:, 1, 1] = c
+    miss = positions - (target - graphs.offsets @ rotation)
+    position_error = np.hypot(miss[..., 0], miss[..., 1])
+    distance_error = np.abs(distance - graphs.desired[..., 0])
+    angle_error = np.abs(wrap_angle(bearing - graphs.desired[..., 1]))
+    follows = graphs.follows
+    position_error[~follows] = distance_error[~follows] = angle_error[~follows] = 0.0
+    relative = positions - positions[rows, lead][:, None, :]
+    in_loss = (frames_lost > options.big_loss) & follows
+    return TeamMetrics(
+        position_error_m=position_error,
+        distance_error_m=distance_error,
+        angle_error_rad=angle_error,
+        in_distance=distance_error <= options.distance_tolerance,
+        in_angle=angle_error <= options.angle_tolerance,
+        leader_offset_m=relative @ np.swapaxes(rotation, 1, 2),
+        connected=graphs.legal & ~in_loss.any(axis=1),
+        legal=graphs.legal.copy(),
+    )

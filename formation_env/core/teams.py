@@ -1,0 +1,441 @@
+"""The simulation core: ``B`` teams of one scenario advanced together on ``(B, N)`` arrays.
+
+:class:`TeamBatch` owns everything that changes in an episode, for every
+team of a batch: poses and velocities (one pymunk space per team, see
+:class:`~formation_env.world.batch_physics.BatchWorld`), sensor pans, the
+control graph as arrays (target and sensor per robot, with what follows from
+them), loss counters, faults, the broadcast channel, the detectors' burst
+state, and one family of random generators per team. Sensing, losses,
+metrics and observations are computed once for the whole batch, element by
+element, so that **team b of a batch reset with seed s is bit for bit the
+team of a batch of one reset with seed s**, whatever the batch size and
+whatever the other teams do. The PettingZoo env (``formation_v0``) is the
+view of a batch of one; the vector envs are views of larger batches.
+
+Event-driven parts stay per team and cost nothing while nothing happens:
+the channel delivers messages only when some are in flight, faults are
+stepped only when the options have any, and a team's control-graph arrays
+are recomputed only when its graph changes.
+
+No Gymnasium or PettingZoo here. Units are SI (metres, radians, seconds).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from formation_env.core.graphs import TeamGraphs
+from formation_env.core.measures import TeamMetrics, team_metrics
+from formation_env.envs.options import EnvOptions
+from formation_env.errors import ScenarioError
+from formation_env.world.batch_physics import BatchWorld
+from formation_env.world.channel import BroadcastChannel
+from formation_env.world.courses import PathFollower, arena_for
+from formation_env.world.faults import FaultState
+from formation_env.world.physics import World
+from formation_env.world.sensing import (
+    Readings,
+    SensingFrame,
+    clip_pan,
+    marker_visibility,
+    sense_teams,
+)
+
+__all__ = ["TeamBatch", "TeamRandom"]
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+@dataclass
+class TeamRandom:
+    """One team's random generators: the episode's, and the three spawned from it.
+
+    A reset with a seed starts ``episode`` afresh; a reset without one goes
+    on from it. ``sense`` feeds detection and noise, ``fault`` random faults,
+    ``channel`` message loss: three streams, so that none depends on another.
+    """
+
+    episode: np.random.Generator
+    sense: np.random.Generator
+    fault: np.random.Generator
+    channel: np.random.Generator
+
+
+def _frozen(array: npt.NDArray[Any]) -> npt.NDArray[Any]:
+    view = array.view()
+    view.flags.writeable = False
+    return view
+
+
+class TeamBatch:
+    """``num_teams`` teams of the scenario of ``options``, advanced together.
+
+    Args:
+        options: The validated options (:func:`formation_env.envs.options.resolve_options`).
+        num_teams: ``B`` (>= 1).
+
+    Raises:
+        ScenarioError: ``num_teams`` is not a whole number >= 1.
+
+    Call :meth:`reset` before :meth:`advance`. Arrays read through the
+    properties are read-only views of the current state, shaped
+    ``(B, N, ...)`` with robots in the scenario's id order.
+    """
+
+    def __init__(self, options: EnvOptions, num_teams: int) -> None:
+        if isinstance(num_teams, bool) or not isinstance(num_teams, int | np.integer):
+            raise ScenarioError("num_envs", f"expected a whole number >= 1, got {num_teams!r}")
+        if num_teams < 1:
+            raise ScenarioError("num_envs", f"expected a whole number >= 1, got {num_teams!r}")
+        self.options = options
+        self.num_teams = b = int(num_teams)
+        self.graphs = TeamGraphs(options.scenario, b)
+        self.names: tuple[str, ...] = tuple(self.graphs.names)
+        self.n = n = len(self.names)
+        dyn = options.dynamics
+        self.radii: FloatArray = self.graphs.radii
+        self.max_speed = np.array([dyn[i].max_speed for i in range(n)])
+        self.max_turn = np.array([dyn[i].max_turn_rate for i in range(n)])
+        self.max_pan_rate = np.array([dyn[i].max_pan_rate for i in range(n)])
+        self.visibility = marker_visibility(options.detection, self.names)
+        self.segments = options.segments
+        self.start: FloatArray = self.graphs.start
+        lead = self.graphs.initial.leader
+        self.arena = arena_for(options.course, self.start - self.start[lead])
+        self.has_faults = bool(options.faults) or options.random_faults is not None
+        self._bursty = options.detection.miss_correlation > 0.0
+        self._random: list[TeamRandom | None] = [None] * b
+        self._episode_seeded = np.zeros(b, dtype=np.bool_)
+        self._built = False
+        self.world: BatchWorld
+        self.readings: Readings
+
+    # ------------------------------------------------------------------ reset
+    def reset(
+        self, seeds: Sequence[int | None] | None = None, teams: Sequence[int] | None = None
+    ) -> None:
+        """Start a new episode in ``teams`` (default: all), team ``teams[k]`` with ``seeds[k]``.
+
+        A team reset with seed ``s`` gets a fresh ``numpy.random.default_rng(s)``;
+        with ``None`` it goes on from its last generator (a fresh unseeded
+        one at the first reset). The other teams are untouched.
+
+        Raises:
+            ScenarioError: ``seeds`` and ``teams`` differ in length, a team
+                index is out of range, or a seed is not a whole number >= 0.
+        """
+        rows = list(range(self.num_teams)) if teams is None else [int(t) for t in teams]
+        if any(not 0 <= t < self.num_teams for t in rows):
+            raise ScenarioError("teams", f"indices must lie in [0, {self.num_teams}), got {rows}")
+        if seeds is None:
+            seeds = [None] * len(rows)
+        if len(seeds) != len(rows):
+            raise ScenarioError("seed", f"expected {len(rows)} seeds, got {len(seeds)}")
+        for s in seeds:
+            if s is not None and (
+                isinstance(s, bool) or not isinstance(s, int | np.integer) or s < 0
+            ):
+                raise ScenarioError("seed", f"expected a whole number >= 0 or None, got {s!r}")
+        if not self._built:
+            if sorted(rows) != list(range(self.num_teams)):
+                raise ScenarioError("teams", "the first reset must start every team")
+            self._allocate()
+        opts = self.options
+        graph = self.graphs.initial
+        start = self.start - self.start[graph.leader]
+        for t, seed in zip(rows, seeds, strict=True):
+            previous = self._random[t]
+            episode = (
+                np.random.default_rng(seed)
+                if seed is not None or previous is None
+                else previous.episode
+            )
+            sense, fault, channel = episode.spawn(3)
+            self._random[t] = TeamRandom(episode, sense, fault, channel)
+            world = World(
+                positions=start,
+                headings=np.zeros(self.n),
+                radii=self.radii,
+                dynamics=opts.dynamics,
+                obstacles=opts.course.obstacles,
+                arena=self.arena,
+                dt=opts.dt,
+            )
+            if self._built:
+                self.world.replace(t, world)
+            else:
+                self._new_worlds.append(world)
+            self.graphs.restart(t)
+            self.followers[t] = PathFollower(opts.course, np.zeros(2), 0.0)
+            self.faults[t] = FaultState(
+                self.names,
+                self.graphs.sensor_names,
+                opts.faults,
+                opts.random_faults,
+                fault,
+                opts.dt,
+            )
+            self.channels[t] = BroadcastChannel(self.names, opts.channel, channel)
+        if not self._built:
+            self.world = BatchWorld(self._new_worlds)
+            del self._new_worlds
+            self._built = True
+        g = self.graphs
+        idx = np.asarray(rows)
+        pans = np.clip(g.desired[idx, :, 1], g.limits.pan_min[idx], g.limits.pan_max[idx])
+        pans[g.targets[idx] < 0] = 0.0
+        self._pans[idx] = pans
+        self._frames_lost[idx] = 0
+        self._little[idx] = 0
+        self._big[idx] = 0
+        self._last[idx] = 0.0
+        self._detector[idx] = True
+        self._steps[idx] = 0
+        self._paused[idx] = False
+        self._done[idx] = False
+        self._sense(idx)
+
+    def _allocate(self) -> None:
+        b, n = self.num_teams, self.n
+        self._new_worlds: list[World] = []
+        self.followers: list[PathFollower] = [None] * b  # type: ignore[list-item]
+        self.faults: list[FaultState] = [None] * b  # type: ignore[list-item]
+        self.channels: list[BroadcastChannel] = [None] * b  # type: ignore[list-item]
+        self._pans = np.zeros((b, n))
+        self._frames_lost = np.zeros((b, n), dtype=np.int64)
+        self._little = np.zeros((b, n), dtype=np.int64)
+        self._big = np.zeros((b, n), dtype=np.int64)
+        self._last = np.zeros((b, n, 2))
+        self._detector = np.ones((b, n, n), dtype=np.bool_)  # (observer, target): fired last frame
+        self._steps = np.zeros(b, dtype=np.int64)
+        self._paused = np.zeros(b, dtype=np.bool_)
+        self._done = np.zeros(b, dtype=np.bool_)
+        self._working = np.ones((b, n), dtype=np.bool_)
+
+    # ------------------------------------------------------------------ step
+    def advance(self, commands: FloatArray) -> Readings:
+        """Advance every team one step of ``dt`` seconds; return the new readings.
+
+        Args:
+            commands: ``(B, N, 3)`` finite float64 actions in [-1, 1]: forward
+                speed, turn rate and pan rate as fractions of each robot's
+                limits (the leader's first two are replaced by its path
+                follower unless ``options.leader_agent``). Not checked here:
+                the front ends check what users give them.
+        """
+        opts = self.options
+        for channel in self.channels:
+            channel.step()
+        if self.has_faults:
+            for t, faults in enumerate(self.faults):
+                faults.step(float(self._steps[t]) * opts.dt, self._pans[t], self.graphs.sensors[t])
+                self.channels[t].set_muted(faults.muted())
+        forward = commands[:, :, 0] * self.max_speed
+        turn = commands[:, :, 1] * self.max_turn
+        if not opts.leader_agent:
+            self._drive_leaders(forward, turn)
+        stuck = None
+        if self.has_faults:
+            sensors = self.graphs.sensors
+            stuck = np.stack([f.stuck_pan(sensors[t]) for t, f in enumerate(self.faults)])
+        self._pans = clip_pan(
+            self._pans,
+            commands[:, :, 2] * self.max_pan_rate,
+            opts.dt,
+            self.graphs.limits,
+            self.max_pan_rate,
+            stuck,
+        )
+        self.world.advance(forward, turn)
+        self._steps += 1
+        self._sense()
+        return self.readings
+
+    def _drive_leaders(self, forward: FloatArray, turn: FloatArray) -> None:
+        """The leaders' commands: the path follower's, or standing still while paused."""
+        lead = self.graphs.leader
+        positions = self.world._positions
+        headings = self.world.headings
+        for t, follower in enumerate(self.followers):
+            k = lead[t]
+            if self._paused[t]:
+                forward[t, k] = turn[t, k] = 0.0
+            else:
+                forward[t, k], turn[t, k] = follower.command(positions[t, k], float(headings[t, k]))
+            self._done[t] = follower.done
+
+    def _sense(self, rows: npt.NDArray[np.intp] | None = None) -> None:
+        """Sense every team, or only the teams ``rows`` (just reset: the others keep theirs).
+
+        Only the sensed teams draw from their generators, and their first
+        readings count towards their losses, as every step's do.
+        """
+        g = self.graphs
+        everyone = rows is None or len(rows) == self.num_teams
+        pick: npt.NDArray[np.intp] | slice = slice(None) if everyone or rows is None else rows
+        targets = g.targets[pick]
+        previous = None
+        if self._bursty:
+            safe = np.maximum(targets, 0)
+            detector = self._detector[pick]
+            previous = np.take_along_axis(detector, safe[:, :, None], axis=2)[:, :, 0]
+            previous = previous | (targets < 0)
+        if self.has_faults:
+            self._working = np.stack([f.working(g.sensors[t]) for t, f in enumerate(self.faults)])
+        teams = range(self.num_teams) if isinstance(pick, slice) else pick.tolist()
+        frame = SensingFrame(
+            self.world._positions[pick],
+            self.world.headings[pick],
+            self._pans[pick],
+            targets,
+            self._working[pick],
+            previous,
+        )
+        readings = sense_teams(
+            frame,
+            g.limits if isinstance(pick, slice) else g.limits.rows(pick),
+            self.radii,
+            self.visibility,
+            self.segments,
+            self.options.detection,
+            [self._random[t].sense for t in teams],  # type: ignore[union-attr]
+        )
+        if self._bursty:
+            tt, ii = np.nonzero(targets >= 0)
+            rows_of = np.arange(self.num_teams)[pick]
+            self._detector[rows_of[tt], ii, targets[tt, ii]] = readings.detector[tt, ii]
+        if not isinstance(pick, slice):
+            merged = {}
+            for name in Readings.__dataclass_fields__:
+                value = getattr(self.readings, name).copy()
+                value[pick] = getattr(readings, name)
+                merged[name] = value
+            readings = Readings(**merged)
+        self._count_losses(readings, None if isinstance(pick, slice) else pick)
+        self.readings = readings
+        self._metrics: TeamMetrics | None = None
+
+    def _count_losses(self, readings: Readings, rows: npt.NDArray[np.intp] | None) -> None:
+        seen = readings.detected
+        following = self.graphs.targets >= 0
+        lost = np.where(seen | ~following, 0, self._frames_lost + 1)
+        opts = self.options
+        little = (lost == opts.little_loss + 1) & following
+        big = (lost == opts.big_loss + 1) & following
+        if rows is None:
+            self._frames_lost = lost
+            self._little += little
+            self._big += big
+            self._last[seen, 0] = readings.distance[seen]
+            self._last[seen, 1] = readings.bearing[seen]
+        else:
+            self._frames_lost[rows] = lost[rows]
+            self._little[rows] += little[rows]
+            self._big[rows] += big[rows]
+            mask = np.zeros_like(seen)
+            mask[rows] = seen[rows]
+            self._last[mask, 0] = readings.distance[mask]
+            self._last[mask, 1] = readings.bearing[mask]
+
+    # ------------------------------------------------------------ team edits
+    def set_target(self, team: int, v: int, u: int, sensor: str | int | None = None) -> None:
+        """In ``team``, robot ``v`` follows ``u`` with ``sensor`` (default: its cheapest).
+
+        A new target starts a fresh loss count and forgets the last reading.
+        Before the first :meth:`reset` only the graph changes (and a reset
+        starts from the initial graph again).
+        """
+        self.graphs.set_target(team, v, u, sensor)
+        if self._built:
+            self._frames_lost[team, v] = 0
+            self._last[team, v] = 0.0
+            self._metrics = None
+
+    def set_leader(self, team: int, v: int) -> None:
+        """In ``team``, robot ``v`` leads: it stops following and drives the course from there."""
+        self.graphs.set_leader(team, v)
+        if self._built:
+            offset = self.start[v] - self.start[self.graphs.initial.leader]
+            follower = PathFollower(self.options.course, offset, 0.0)
+            follower.skip_to(self.world._positions[team, v])
+            self.followers[team] = follower
+            self._metrics = None
+
+    def set_paused(self, team: int, paused: bool) -> None:
+        """Hold team ``team``'s leader where it is (``True``) or let it drive on."""
+        self._paused[team] = paused
+
+    # ---------------------------------------------------------------- reading
+    @property
+    def metrics(self) -> TeamMetrics:
+        """This step's formation metrics of every team (computed when first asked)."""
+        if self._metrics is None:
+            g = self.graphs
+            self._metrics = team_metrics(
+                self.world._positions,
+                self.world.headings,
+                g,
+                self._frames_lost,
+                self.options,
+            )
+        return self._metrics
+
+    @property
+    def pans(self) -> FloatArray:
+        """``(B, N)`` pan of each active sensor from the heading, rad."""
+        return _frozen(self._pans)
+
+    @property
+    def frames_lost(self) -> IntArray:
+        """``(B, N)`` consecutive steps each follower has not detected its target."""
+        return _frozen(self._frames_lost)
+
+    @property
+    def little_losses(self) -> IntArray:
+        """``(B, N)`` losses that reached ``little_loss + 1`` frames, this episode."""
+        return _frozen(self._little)
+
+    @property
+    def big_losses(self) -> IntArray:
+        """``(B, N)`` losses that reached ``big_loss + 1`` frames, this episode."""
+        return _frozen(self._big)
+
+    @property
+    def last_reading(self) -> FloatArray:
+        """``(B, N, 2)`` last measured separation (m) and bearing (rad), held while lost."""
+        return _frozen(self._last)
+
+    @property
+    def steps(self) -> IntArray:
+        """``(B,)`` steps since each team's reset."""
+        return _frozen(self._steps)
+
+    @property
+    def paused(self) -> BoolArray:
+        """``(B,)`` whether each team's leader is held."""
+        return _frozen(self._paused)
+
+    @property
+    def finished(self) -> BoolArray:
+        """``(B,)`` whether each team's leader has finished the course."""
+        return _frozen(self._done)
+
+    @property
+    def truncated(self) -> BoolArray:
+        """``(B,)`` whether each team has used up ``max_cycles`` steps."""
+        return self._steps >= self.options.max_cycles
+
+    def inbox_counts(self) -> IntArray:
+        """``(B, N)`` messages waiting in each robot's inbox."""
+        counts = np.zeros((self.num_teams, self.n), dtype=np.int64)
+        for t, channel in enumerate(self.channels):
+            if channel.waiting:
+                counts[t] = channel.pending_counts()
+        return counts

@@ -1,0 +1,242 @@
+"""Many teams' physics at once: one pymunk space per team, stepped together.
+
+:class:`BatchWorld` advances ``B`` :class:`~formation_env.world.physics.World`
+spaces of ``N`` robots each with one set of ``(B, N)`` commands. The
+arithmetic that :meth:`World.advance` does per team (speed and turn limits,
+acceleration windows, the drives' velocities) is done here once on
+``(B, N)`` arrays, element by element with the same operations, and the
+spaces exchange their state with pymunk through one ``(B, rows, fields)``
+buffer each way, so a substep costs per team three calls into Chipmunk and
+nothing else in Python.
+
+Why one space per team and not all teams in one space: a team's floats must
+not depend on the other teams (team ``b`` of a batch equals the single env
+with the same seed). Teams placed apart in one space would be computed at
+other coordinates, hence other roundings, and Chipmunk's contact order within
+a team would depend on the other teams' shapes in its spatial index. The
+benchmarks measure what this costs (``benchmarks/bench_vector.py``).
+
+Units are SI (metres, radians, seconds).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from formation_env.errors import ScenarioError
+from formation_env.world.angles import wrap_angle
+from formation_env.world.physics import World, limit_commands
+
+__all__ = ["BatchWorld"]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class BatchWorld:
+    """``B`` worlds of the same robots, advanced together.
+
+    Args:
+        worlds: One freshly built :class:`World` per team, all with the same
+            robots (radii, dynamics), ``dt`` and substeps. The batch takes
+            them over: read their state here, not from them.
+
+    Raises:
+        ScenarioError: The worlds differ in robots, ``dt`` or substeps, or
+            pymunk has no batch API (field ``worlds``).
+    """
+
+    def __init__(self, worlds: Sequence[World]) -> None:
+        if not worlds:
+            raise ScenarioError("worlds", "expected at least one world")
+        first = worlds[0]
+        for w in worlds:
+            if (
+                w.n != first.n
+                or w.dt != first.dt
+                or w._substeps != first._substeps
+                or not np.array_equal(w._radii, first._radii)
+            ):
+                raise ScenarioError("worlds", "every world must have the same robots, dt, substeps")
+            if w._batch is None:  # pragma: no cover - pymunk without the batch layout API
+                raise ScenarioError("worlds", "the batch world needs pymunk's batch API")
+        self._worlds = list(worlds)
+        self._n = first.n
+        self._dt = first.dt
+        self._h = first._h
+        self._substeps = first._substeps
+        self._max_speed = first._max_speed
+        self._max_turn = first._max_turn
+        self._dv = first._dv
+        self._dw = first._dw
+        b = len(self._worlds)
+        self._speeds = np.zeros((b, self._n))
+        self._turns = np.zeros((b, self._n))
+        self._wire()
+        self._read()
+
+    # ------------------------------------------------------------------ set-up
+    def _wire(self) -> None:
+        """Point every space's batch buffers at rows of two shared numpy arrays."""
+        from pymunk._chipmunk import ffi, lib
+
+        first = self._worlds[0]
+        b, n, rows = len(self._worlds), self._n, first._rows
+        set_stride = first._set_buf.shape[1]
+        get_layout = first._batch.get_body_layout(first._get_fields)
+        get_stride = get_layout.float_stride
+        # One spare float per team: pymunk grows a buffer that it fills to the brim.
+        self._get_flat = np.zeros((b, rows * get_stride + 1))
+        self._get_rows = self._get_flat[:, : rows * get_stride].reshape(b, rows, get_stride)
+        self._set_flat = np.zeros((b, rows * set_stride))
+        set_rows = self._set_flat.reshape(b, rows, set_stride)
+        v, w = first._set_fields_index
+        self._set_robot_v = set_rows[:, :n, v : v + 2]
+        self._set_robot_w = set_rows[:, :n, w]
+        self._set_drive_vx = set_rows[:, n : 2 * n, v]
+        self._set_drive_vy = set_rows[:, n : 2 * n, v + 1]
+        self._pa, self._pp, self._pv = first._get_angle, first._get_pos, first._get_v
+        batch = first._batch
+        self._lib, self._batch = lib, batch
+        self._get_fn = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
+        self._set_fn = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")
+        self._calls: list[tuple[Any, Any, Any, Any, Any]] = [None] * b  # type: ignore[list-item]
+        self._keep: list[Any] = [None] * b
+        for k in range(b):
+            self._wire_team(k)
+
+    def _wire_team(self, k: int) -> None:
+        """Point team ``k``'s space at its rows of the shared buffers."""
+        from pymunk._chipmunk import ffi
+
+        world, batch = self._worlds[k], self._batch
+        world._space._bodies_to_check.clear()  # what Space.step would assert first
+        get_buf, set_buf = batch.Buffer(), batch.Buffer()
+        get_buf.set_float_buf(self._get_flat[k])
+        set_buf.set_float_buf(self._set_flat[k])
+        get_data = ffi.new("pmBatchedData *")
+        get_data.fields = world._get_fields.value
+        get_data.floatArray = get_buf._float_arr
+        get_data.intArray = get_buf._int_arr
+        set_data = ffi.new("pmBatchedData *")
+        set_data.fields = world._set_fields.value
+        set_data.floatArray = set_buf._float_arr
+        set_data.intArray = set_buf._int_arr
+        self._keep[k] = (get_buf, set_buf)
+        self._calls[k] = (
+            world._space._space,
+            get_data,
+            get_buf._float_arr,
+            set_data,
+            set_buf._float_arr,
+        )
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle the worlds and the state; the cffi wiring is rebuilt on load."""
+        keep = {"_worlds", "_n", "_dt", "_h", "_substeps", "_max_speed", "_max_turn", "_dv"}
+        state = {k: v for k, v in self.__dict__.items() if k in keep | {"_dw"}}
+        state["_speeds"], state["_turns"] = self._speeds, self._turns
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._wire()
+        self._read()
+
+    # ------------------------------------------------------------------ stepping
+    def _fetch(self) -> None:
+        """Read every space's bodies into ``self._get_rows``."""
+        lib, fn = self._lib, self._get_fn
+        for space, get_data, get_arr, _, _ in self._calls:
+            get_arr.num = 0
+            lib.cpSpaceEachBody(space, fn, get_data)
+
+    def _read(self) -> None:
+        self._fetch()
+        robots = self._get_rows[:, : self._n]
+        self._after = robots.copy()
+        self._positions = robots[:, :, self._pp : self._pp + 2].copy()
+        self._angles = robots[:, :, self._pa].copy()
+        self._headings: FloatArray | None = None
+
+    def advance(self, forward: FloatArray, turn: FloatArray) -> None:
+        """Advance every team by ``dt`` seconds.
+
+        Args:
+            forward: ``(B, N)`` finite float64 forward speeds, m/s.
+            turn: ``(B, N)`` finite float64 turn rates, rad/s.
+
+        The same limits as :meth:`World.step`, robot by robot.
+        """
+        f, w = limit_commands(forward, turn, self._speeds, self._turns, self)
+        self._speeds, self._turns = f, w
+        lead = w * (1.5 * self._h)
+        self._set_robot_w[...] = w
+        lib, set_fn, h = self._lib, self._set_fn, self._h
+        pv, pa = self._pv, self._pa
+        data = self._after
+        for k in range(self._substeps):
+            if k:
+                self._fetch()
+                data = self._get_rows[:, : self._n]
+            self._set_robot_v[...] = data[:, :, pv : pv + 2]
+            aim = data[:, :, pa] + lead
+            np.multiply(f, np.cos(aim), out=self._set_drive_vx)
+            np.multiply(f, np.sin(aim), out=self._set_drive_vy)
+            for space, _, _, set_data, set_arr in self._calls:
+                set_arr.num = 0
+                lib.cpSpaceEachBody(space, set_fn, set_data)
+                lib.cpSpaceStep(space, h)
+        self._read()
+        for world in self._worlds:
+            world._steps += 1
+
+    # ------------------------------------------------------------------ state
+    @property
+    def num_teams(self) -> int:
+        """Number of teams ``B``."""
+        return len(self._worlds)
+
+    @property
+    def worlds(self) -> tuple[World, ...]:
+        """The teams' worlds, for contact queries (their own state readers are stale)."""
+        return tuple(self._worlds)
+
+    def replace(self, team: int, world: World) -> None:
+        """Put a freshly built ``world`` in place of team ``team``'s (an episode restart)."""
+        self._worlds[team] = world
+        self._speeds[team] = 0.0
+        self._turns[team] = 0.0
+        self._wire_team(team)
+        self._read()
+
+    @property
+    def positions(self) -> FloatArray:
+        """``(B, N, 2)`` body centres, m (read-only view)."""
+        return _frozen(self._positions)
+
+    @property
+    def headings(self) -> FloatArray:
+        """``(B, N)`` headings wrapped to (-pi, pi], rad (read-only view)."""
+        if self._headings is None:
+            self._headings = wrap_angle(self._angles)
+        return _frozen(self._headings)
+
+    @property
+    def speeds(self) -> FloatArray:
+        """``(B, N)`` forward speeds after limits, m/s (read-only view)."""
+        return _frozen(self._speeds)
+
+    @property
+    def turn_rates(self) -> FloatArray:
+        """``(B, N)`` turn rates after limits, rad/s (read-only view)."""
+        return _frozen(self._turns)
+
+
+def _frozen(array: FloatArray) -> FloatArray:
+    view = array.view()
+    view.flags.writeable = False
+    return view
