@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.core.graphs import TeamGraphs
+from formation_env.core.leaders import LeaderPaths
 from formation_env.core.measures import TeamMetrics, team_metrics
 from formation_env.envs.options import EnvOptions
 from formation_env.errors import ScenarioError
@@ -173,7 +174,7 @@ class TeamBatch:
             else:
                 self._new_worlds.append(world)
             self.graphs.restart(t)
-            self.followers[t] = PathFollower(opts.course, np.zeros(2), 0.0)
+            self.leaders.set(t, PathFollower(opts.course, np.zeros(2), 0.0))
             self.faults[t] = FaultState(
                 self.names,
                 self.graphs.sensor_names,
@@ -199,13 +200,12 @@ class TeamBatch:
         self._detector[idx] = True
         self._steps[idx] = 0
         self._paused[idx] = False
-        self._done[idx] = False
         self._sense(idx)
 
     def _allocate(self) -> None:
         b, n = self.num_teams, self.n
         self._new_worlds: list[World] = []
-        self.followers: list[PathFollower] = [None] * b  # type: ignore[list-item]
+        self.leaders = LeaderPaths(self.options.course, b)
         self.faults: list[FaultState] = [None] * b  # type: ignore[list-item]
         self.channels: list[BroadcastChannel] = [None] * b  # type: ignore[list-item]
         self._pans = np.zeros((b, n))
@@ -216,7 +216,6 @@ class TeamBatch:
         self._detector = np.ones((b, n, n), dtype=np.bool_)  # (observer, target): fired last frame
         self._steps = np.zeros(b, dtype=np.int64)
         self._paused = np.zeros(b, dtype=np.bool_)
-        self._done = np.zeros(b, dtype=np.bool_)
         self._working = np.ones((b, n), dtype=np.bool_)
 
     # ------------------------------------------------------------------ step
@@ -260,16 +259,19 @@ class TeamBatch:
 
     def _drive_leaders(self, forward: FloatArray, turn: FloatArray) -> None:
         """The leaders' commands: the path follower's, or standing still while paused."""
+        rows = np.arange(self.num_teams)
         lead = self.graphs.leader
-        positions = self.world._positions
-        headings = self.world.headings
-        for t, follower in enumerate(self.followers):
-            k = lead[t]
-            if self._paused[t]:
-                forward[t, k] = turn[t, k] = 0.0
-            else:
-                forward[t, k], turn[t, k] = follower.command(positions[t, k], float(headings[t, k]))
-            self._done[t] = follower.done
+        lead_forward = np.zeros(self.num_teams)
+        lead_turn = np.zeros(self.num_teams)
+        self.leaders.command(
+            ~self._paused,
+            self.world._positions[rows, lead],
+            self.world.headings[rows, lead],
+            lead_forward,
+            lead_turn,
+        )
+        forward[rows, lead] = lead_forward
+        turn[rows, lead] = lead_turn
 
     def _sense(self, rows: npt.NDArray[np.intp] | None = None) -> None:
         """Sense every team, or only the teams ``rows`` (just reset: the others keep theirs).
@@ -365,7 +367,7 @@ class TeamBatch:
             offset = self.start[v] - self.start[self.graphs.initial.leader]
             follower = PathFollower(self.options.course, offset, 0.0)
             follower.skip_to(self.world._positions[team, v])
-            self.followers[team] = follower
+            self.leaders.set(team, follower)
             self._metrics = None
 
     def set_paused(self, team: int, paused: bool) -> None:
@@ -425,7 +427,7 @@ class TeamBatch:
     @property
     def finished(self) -> BoolArray:
         """``(B,)`` whether each team's leader has finished the course."""
-        return _frozen(self._done)
+        return _frozen(self.leaders.done)
 
     @property
     def truncated(self) -> BoolArray:

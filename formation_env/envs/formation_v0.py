@@ -340,7 +340,7 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             lost=core.frames_lost[0] > self.options.little_loss,
             faulty=np.array(self._fault_flags(), dtype=bool),
             obstacles=tuple(np.array(o.vertices) for o in self.options.course.obstacles),
-            course=np.asarray(core.followers[0].path, dtype=np.float64),
+            course=core.leaders.path(0),
             trails=trails,
             arena=self._arena,
             time=step * self.options.dt,
@@ -406,7 +406,7 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             "connected": metrics.connected,
             "legal": metrics.legal,
             "leader": self.leader,
-            "progress": core.followers[0].progress,
+            "progress": float(core.leaders.progress[0]),
         }
         return step_infos(
             self.agents,

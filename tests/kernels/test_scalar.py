@@ -1,0 +1,37 @@
+"""The numba scalar helpers agree with CPython bit for bit."""
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from formation_env.kernels.scalar import hypot, wrap
+from formation_env.world.angles import wrap as python_wrap
+
+finite = st.floats(allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=3000, deadline=None)
+@given(finite, finite)
+def test_hypot_is_cpythons(x: float, y: float) -> None:
+    assert hypot(x, y) == math.hypot(x, y)
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.floats(-1e3, 1e3), st.floats(1e-3, 1e3))
+def test_hypot_of_moderate_values_is_cpythons(x: float, scale: float) -> None:
+    assert hypot(x, x * scale) == math.hypot(x, x * scale)
+
+
+def test_hypot_special_values() -> None:
+    assert hypot(math.inf, math.nan) == math.inf
+    assert math.isnan(hypot(math.nan, 1.0))
+    assert hypot(-0.0, 0.0) == 0.0
+    assert hypot(0.0, -2.5) == 2.5
+    assert hypot(5e-324, 5e-324) == math.hypot(5e-324, 5e-324)
+
+
+@settings(max_examples=2000, deadline=None)
+@given(st.floats(-1e4, 1e4))
+def test_wrap_is_the_python_wrap(angle: float) -> None:
+    assert wrap(angle) == python_wrap(angle)
