@@ -56,6 +56,10 @@ def __getattr__(name: str) -> Any:
         from formation_env import envs
 
         return getattr(envs, name)
+    if name == "vector_env":
+        from formation_env.vector import vector_env
+
+        return vector_env
     raise AttributeError(f"module 'formation_env' has no attribute {name!r}")
 
 
@@ -91,4 +95,5 @@ __all__ = [
     "scenario_from_dict",
     "select_leader",
     "social_control_graph",
+    "vector_env",
 ]

@@ -278,3 +278,17 @@ def test_has_cycle_follows_the_assignment() -> None:
     assert env.has_cycle and not env.control_graph().legal
     env.set_target("Poli", "Gavri")
     assert not env.has_cycle
+
+
+@pytest.mark.parametrize(("scenario", "course"), CASES[:2])
+def test_pettingzoo_state_test(scenario, course):
+    from pettingzoo.test.state_test import state_test
+
+    state_test(
+        formation_env.env(scenario=scenario, course=course, max_cycles=60),
+        formation_env.parallel_env(scenario=scenario, course=course, max_cycles=60),
+        num_cycles=30,
+    )
+    env = formation_env.parallel_env(scenario=scenario, course=course)
+    env.reset(seed=0)
+    assert env.state().shape == env.state_space.shape == (10 * len(env.possible_agents) + 1,)
