@@ -46,7 +46,7 @@ AUTORESET_MODES: tuple[str, ...] = ("next_step", "same_step", "disabled")
 Observations = npt.NDArray[np.float32]
 
 
-def _seeds(seed: int | Sequence[int] | None, b: int) -> list[int | None]:
+def _seeds(seed: object, b: int) -> list[int | None]:
     """Per team seeds: ``None`` for all, ``s`` -> ``s + b``, or one each."""
     if seed is None:
         return [None] * b
@@ -54,7 +54,7 @@ def _seeds(seed: int | Sequence[int] | None, b: int) -> list[int | None]:
         if seed < 0:
             raise ScenarioError("seed", f"expected a whole number >= 0, got {seed!r}")
         return [int(seed) + k for k in range(b)]
-    if isinstance(seed, Sequence | np.ndarray) and not isinstance(seed, str):
+    if isinstance(seed, list | tuple | np.ndarray):
         values: list[int | None] = list(seed)
         if len(values) != b:
             raise ScenarioError("seed", f"expected {b} seeds, one per team, got {len(values)}")
