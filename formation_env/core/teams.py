@@ -390,6 +390,11 @@ class TeamBatch:
         return self._metrics
 
     @property
+    def started(self) -> bool:
+        """Whether :meth:`reset` has been called (the episode state exists)."""
+        return self._built
+
+    @property
     def pans(self) -> FloatArray:
         """``(B, N)`` pan of each active sensor from the heading, rad."""
         return _frozen(self._pans)

@@ -44,16 +44,14 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from formation_env.core.observe import observations, states
+from formation_env.core.team import TeamControls
 from formation_env.core.teams import TeamBatch
 from formation_env.envs import layout
 from formation_env.envs.metrics import StepMetrics, step_infos
 from formation_env.envs.options import EnvOptions, resolve_options
 from formation_env.envs.snapshot import Snapshot
 from formation_env.errors import ScenarioError
-from formation_env.graphs.control import ControlGraph
-from formation_env.graphs.multigraph import MonitoringMultigraph
 from formation_env.scenario import Scenario
-from formation_env.world.channel import Message
 
 __all__ = ["FormationEnv"]
 
@@ -62,7 +60,7 @@ __doc__ = (__doc__ or "").replace("OBSERVATION_TABLE", layout.table())
 FloatArray = npt.NDArray[np.float64]
 
 
-class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
+class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
     """Robots in formation, following targets they can lose sight of (see module docstring).
 
     Build it with :func:`formation_env.parallel_env` (or :func:`formation_env.env`
@@ -89,19 +87,17 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         Raises:
             ScenarioError: An unknown scenario, course or option, or a bad value.
         """
-        self.options: EnvOptions = resolve_options(
-            scenario, course, render_mode, max_cycles, options
-        )
-        self.scenario: Scenario = self.options.scenario
+        resolved: EnvOptions = resolve_options(scenario, course, render_mode, max_cycles, options)
+        self.scenario: Scenario = resolved.scenario
         self.render_mode = render_mode
-        # The env is the view of a batch of one team (team 0) of the core.
-        self._core = TeamBatch(self.options, 1)
+        # The env is the view of team 0 of a batch of one (the control-graph and
+        # messaging API come from TeamControls).
+        self._core = TeamBatch(resolved, 1)
+        self._team = 0
         self._graphs = self._core.graphs
         self.possible_agents = list(self._core.names)
         self.agents: list[str] = []
         self._index = {name: i for i, name in enumerate(self.possible_agents)}
-        self.monitoring_multigraph: MonitoringMultigraph = self._graphs.multigraph
-        self._initial_graph: ControlGraph = self._graphs.initial
         self._start = self._core.start
         self._radii = self._core.radii
         self._arena = self._core.arena
@@ -111,7 +107,6 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.observation_spaces = {a: layout.observation_space() for a in self.possible_agents}
         self.state_space = layout.state_space(len(self.possible_agents))
         self._renderer: Any = None
-        self._built = False
         self._trail: list[FloatArray] = []
 
     # ----------------------------------------------------------------- spaces
@@ -123,111 +118,10 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         """The action space of ``agent``: forward speed, turn rate, pan rate in [-1, 1]."""
         return self.action_spaces[agent]
 
-    # ---------------------------------------------------------- control graph
-    @property
-    def _graph(self) -> Any:
-        """Team 0's :class:`~formation_env.envs.control_state.ControlState`."""
-        return self._graphs.states[0]
-
-    @property
-    def leader(self) -> str:
-        """Name of the current leader."""
-        return self.possible_agents[int(self._graphs.leader[0])]
-
-    @property
-    def assignment(self) -> dict[str, tuple[str, str] | None]:
-        """Each robot's current ``(target, sensor)`` by name; ``None`` for the leader."""
-        return self._graph.assignment()  # type: ignore[no-any-return]
-
-    @property
-    def has_cycle(self) -> bool:
-        """Whether some robots follow each other round (a cycle of targets, never legal).
-
-        Kept up to date as edges change, so reading it every step costs nothing.
-        """
-        return bool(self._graphs.cyclic[0])
-
-    @property
-    def formation_positions(self) -> np.ndarray:
-        """``(N, 2)`` the formation's robot positions in m, formation frame (x ahead, y left).
-
-        The ideal place of robot ``i`` relative to the leader ``L`` in the
-        leader's frame is ``formation_positions[i] - formation_positions[L]``.
-        """
-        positions: np.ndarray = self._start.copy()
-        return positions
-
-    def control_graph(self) -> ControlGraph:
-        """The current assignment as a costed :class:`ControlGraph` (``legal`` tells if it is)."""
-        return self._graph.control_graph()  # type: ignore[no-any-return]
-
-    def set_target(self, agent: str, target: str, sensor: str | int | None = None) -> None:
-        """Make ``agent`` follow ``target`` with ``sensor`` (default: its cheapest sensor for it).
-
-        The edge need not be in the monitoring multi-graph (a robot may insist
-        on a target it cannot see), nor keep the graph legal: protocols under
-        message loss may produce cycles, and the env must be able to hold them.
-        A new target starts a fresh loss count.
-
-        Raises:
-            ScenarioError: Unknown agent, target or sensor, or ``agent == target``.
-        """
-        v = self._graph.agent_id(agent, "agent")
-        self._core.set_target(0, v, self._graph.agent_id(target, "target"), sensor)
-
-    def set_leader(self, leader: str) -> None:
-        """Make ``leader`` the leader: it stops following and drives the course from where it is."""
-        self._core.set_leader(0, self._graph.agent_id(leader, "leader"))
-
-    def set_control_graph(self, graph: ControlGraph) -> None:
-        """Adopt every edge and the leader of ``graph``."""
-        if graph.multigraph.names != self.monitoring_multigraph.names:
-            raise ScenarioError("graph", "the control graph belongs to another scenario")
-        if graph.leader != int(self._graphs.leader[0]):
-            self.set_leader(self.possible_agents[graph.leader])
-        names = self.possible_agents
-        for v, (u, k) in enumerate(zip(graph.target, graph.sensor, strict=True)):
-            if u is not None and k is not None:
-                self.set_target(names[v], names[u], k)
-
-    @property
-    def leader_paused(self) -> bool:
-        """Whether the leader's path follower is held (the leader stands still)."""
-        return self._built and bool(self._core.paused[0])
-
-    def pause_leader(self, paused: bool = True) -> None:
-        """Hold the leader where it is (``True``) or let it drive on along the course.
-
-        For protocols in which the whole team stops and waits (thesis Algorithm 7);
-        a new leader inherits the hold. Ignored with ``leader_agent=True``, where
-        the leader's actions drive it. Reset clears it.
-        """
-        if not isinstance(paused, bool):
-            raise ScenarioError("paused", f"expected True or False, got {paused!r}")
-        self._require_reset("pause_leader")
-        self._core.set_paused(0, paused)
-
-    # ------------------------------------------------------------- messaging
-    def broadcast(self, agent: str, payload: Any) -> None:
-        """Send ``payload`` from ``agent`` to every other robot over the simulated channel."""
-        name = self.possible_agents[self._graph.agent_id(agent, "agent")]
-        self._require_reset("broadcast")
-        self._core.channels[0].send(name, payload)
-
-    def receive(self, agent: str) -> list[Message]:
-        """Take the messages in ``agent``'s inbox (each robot sees only its own)."""
-        name = self.possible_agents[self._graph.agent_id(agent, "agent")]
-        self._require_reset("receive")
-        return self._core.channels[0].receive(name)
-
-    def _require_reset(self, what: str) -> None:
-        if not self._built:
-            raise ScenarioError(what, "call reset() first")
-
     @property
     def np_random(self) -> np.random.Generator:
         """The episode's random generator (seeded by :meth:`reset`)."""
-        if not self._built:
+        if not self._core.started:
             self.reset()
         random = self._core._random[0]
         assert random is not None
@@ -244,7 +138,6 @@ class FormationEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         PettingZoo signature and not used yet.
         """
         self._core.reset([seed])
-        self._built = True
         self.agents = list(self.possible_agents)
         self._trail = []
         observations = self._observations()

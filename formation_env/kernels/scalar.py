@@ -9,6 +9,9 @@ here follows CPython's steps, with the exact product from Dekker's splitting
 (which gives the same low part as the fused multiply-add CPython uses: both
 are the exact rounding error of the product). Plain arithmetic, ``math.sqrt``,
 ``atan2``, ``sin``, ``cos`` and ``exp`` already agree between numba and CPython.
+The agreement is tested for magnitudes from 1e-300 to 1e300 (and zero); with
+subnormal inputs (below about 1e-308) the last bit may differ, which no
+length in metres here comes near.
 """
 
 from __future__ import annotations
@@ -20,7 +23,9 @@ from numba import njit
 __all__ = ["hypot", "wrap"]
 
 _SPLIT = 134217729.0  # 2**27 + 1: Veltkamp's splitting constant for float64
-_DBL_MIN = 2.2250738585072014e-308
+_DBL_MIN = 2.2250738585072014e-308  # 2**-1022
+_TWO_M1023 = _DBL_MIN / 2.0
+_TWO_M1024 = _DBL_MIN / 4.0
 _TWO_PI = 2.0 * math.pi
 
 
@@ -41,9 +46,16 @@ def _exact_product(a: float, b: float) -> tuple[float, float]:
 @njit(cache=True)
 def _norm2(x: float, y: float, largest: float) -> float:
     """CPython's ``vector_norm`` of the finite non-negative ``x``, ``y`` (``largest`` > 0)."""
-    exponent = math.frexp(largest)[1]
-    if exponent < -1023:  # subnormal: scale up first, as CPython does
+    # frexp's exponent, worked out by hand below 2**-1021: numba's frexp is not
+    # exact for subnormal numbers.
+    if largest < _TWO_M1024:  # exponent < -1023: scale up first, as CPython does
         return _DBL_MIN * _norm2(x / _DBL_MIN, y / _DBL_MIN, largest / _DBL_MIN)
+    if largest < _TWO_M1023:
+        exponent = -1023
+    elif largest < _DBL_MIN:
+        exponent = -1022
+    else:
+        exponent = math.frexp(largest)[1]
     scale = math.ldexp(1.0, -exponent)
     total = 1.0
     frac1 = 0.0
