@@ -77,137 +77,25 @@ the follower does too, and the pan turns to the edge's bearing
 bearing, target flag or sensor limits in the observation) restarts the estimate.
 Halted robots get zero forward speed and turn rate but keep panning; the
 leader (and any robot without a target) gets zeros.
+
+**Implementation.** :class:`FormationController` is a view of one team of a
+:class:`~formation_env.baselines.batch_controller.BatchFormationController`
+(``B = 1``), whose numba kernels (:mod:`~formation_env.baselines.kernels`) run
+the laws above for many teams at once; both give bit-identical actions.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from collections.abc import Collection, Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
+from formation_env.baselines.batch_controller import BatchFormationController
 from formation_env.baselines.estimator import TargetTracker
-from formation_env.envs import layout
-from formation_env.errors import ScenarioError
-from formation_env.world.angles import wrap
+from formation_env.baselines.gains import LAWS, ControllerGains
 
 __all__ = ["LAWS", "ControllerGains", "FormationController"]
-
-LAWS: tuple[str, ...] = ("align", "l-psi", "vtp")
-"""The control laws :class:`ControllerGains` accepts."""
-
-_I = {name: layout.obs_index(name) for name in (f.name for f in layout.OBSERVATION)}
-_EDGE = ("desired_separation", "desired_bearing", "has_target", "is_leader", "pan_min", "pan_max")
-
-
-@dataclass(frozen=True)
-class ControllerGains:
-    """Gains of :class:`FormationController` (defaults suit AIBO-like robots, 0.3 m/s).
-
-    Attributes:
-        law: ``"l-psi"`` (Desai et al. 2001) or ``"vtp"`` (virtual target point).
-        separation_gain: ``a1`` of the l-psi law, 1/s.
-        bearing_gain: ``a2`` of the l-psi law, 1/s.
-        vtp_gain: ``k`` of the vtp law, 1/s.
-        offset: ``d``, distance of the controlled point ahead of the centre, m (> 0).
-        pan_gain: Pan-rate gain, 1/s.
-        max_forward: Largest forward speed, as a fraction of the robot's max speed.
-        max_reverse: Largest backward speed, as a fraction of the robot's max speed.
-        max_turn: Largest turn rate, as a fraction of the robot's max turn rate.
-        alpha: Position gain of the alpha-beta filter, in (0, 1].
-        beta: Velocity gain of the alpha-beta filter, in (0, 2).
-        heading_speed: Estimated target speed below which its heading is held, m/s.
-        turn_smoothing: Smoothing constant of the target's turn rate, in (0, 1].
-        coast_time: Seconds without a detection after which the estimate is stale.
-        stale_decay: Time constant of the stale estimate's slowing down, s.
-        reset_distance: Filter residual that restarts the position estimate, m.
-        course_alpha: Angle gain of the course (smoothed target heading) filter, in (0, 1].
-        course_beta: Rate gain of the course filter, in [0, 1).
-        speed_smoothing: Smoothing constant of the course speed, in (0, 1].
-        along_gain: ``k_x`` of the align law, 1/s.
-        lateral_gain: ``k_y`` of the align law, 1/s.
-        heading_gain: ``k_theta`` of the align law and of view keeping, 1/s.
-        max_deviation: Largest heading deviation from the course in the align law, rad.
-        view_margin: Margin kept inside the reachable view window's edges, rad.
-        min_speed: Speed floor ``v_0`` of the align law's steering angle, m/s.
-        prior_speed: Speed given to a new track while the follower stands still, m/s.
-    """
-
-    law: str = "l-psi"
-    separation_gain: float = 1.0
-    bearing_gain: float = 1.0
-    vtp_gain: float = 1.0
-    offset: float = 0.12
-    pan_gain: float = 6.0
-    max_forward: float = 1.0
-    max_reverse: float = 0.5
-    max_turn: float = 1.0
-    alpha: float = 0.15
-    beta: float = 0.03
-    heading_speed: float = 0.04
-    turn_smoothing: float = 0.15
-    coast_time: float = 2.0
-    stale_decay: float = 1.0
-    reset_distance: float = 0.4
-    course_alpha: float = 0.15
-    course_beta: float = 0.01
-    speed_smoothing: float = 0.05
-    along_gain: float = 1.0
-    lateral_gain: float = 1.0
-    heading_gain: float = 2.0
-    max_deviation: float = 0.35
-    view_margin: float = 0.12
-    min_speed: float = 0.05
-    prior_speed: float = 0.12
-
-    def __post_init__(self) -> None:
-        if self.law not in LAWS:
-            raise ScenarioError("law", f"must be one of {list(LAWS)}, got {self.law!r}")
-        bounds: dict[str, tuple[float, bool, float, bool]] = {  # low, closed, high, closed
-            "separation_gain": (0.0, False, math.inf, False),
-            "bearing_gain": (0.0, False, math.inf, False),
-            "vtp_gain": (0.0, False, math.inf, False),
-            "offset": (0.0, False, math.inf, False),
-            "pan_gain": (0.0, False, math.inf, False),
-            "max_forward": (0.0, False, 1.0, True),
-            "max_reverse": (0.0, True, 1.0, True),
-            "max_turn": (0.0, False, 1.0, True),
-            "alpha": (0.0, False, 1.0, True),
-            "beta": (0.0, False, 2.0, False),
-            "heading_speed": (0.0, False, math.inf, False),
-            "turn_smoothing": (0.0, False, 1.0, True),
-            "coast_time": (0.0, False, math.inf, False),
-            "stale_decay": (0.0, False, math.inf, False),
-            "reset_distance": (0.0, False, math.inf, False),
-            "course_alpha": (0.0, False, 1.0, True),
-            "course_beta": (0.0, True, 1.0, False),
-            "speed_smoothing": (0.0, False, 1.0, True),
-            "along_gain": (0.0, False, math.inf, False),
-            "lateral_gain": (0.0, False, math.inf, False),
-            "heading_gain": (0.0, False, math.inf, False),
-            "max_deviation": (0.0, False, math.pi / 2, False),
-            "view_margin": (0.0, True, math.inf, False),
-            "min_speed": (0.0, False, math.inf, False),
-            "prior_speed": (0.0, True, math.inf, False),
-        }
-        for name, (low, low_closed, high, high_closed) in bounds.items():
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ScenarioError(name, f"expected a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ScenarioError(name, f"must be finite, got {value!r}")
-            if value < low or (value == low and not low_closed):
-                raise ScenarioError(
-                    name, f"must be {'>=' if low_closed else '>'} {low:g}, got {value!r}"
-                )
-            if value > high or (value == high and not high_closed):
-                raise ScenarioError(
-                    name, f"must be {'<=' if high_closed else '<'} {high:g}, got {value!r}"
-                )
 
 
 class FormationController:
@@ -222,6 +110,13 @@ class FormationController:
     Raises:
         ScenarioError: A bad gain or an unknown field, named in the message.
 
+    Attributes:
+        gains: The gains in use.
+        agents: The robots' names (the env's ``possible_agents``).
+        dt: Control step, s.
+        batch: The one-team :class:`BatchFormationController` doing the work.
+        trackers: Per agent, a live view of its target tracker.
+
     Example:
         >>> import formation_env
         >>> env = formation_env.parallel_env("aibo-diamond", course="straight-6m")
@@ -234,46 +129,27 @@ class FormationController:
     """
 
     def __init__(self, env: Any, gains: ControllerGains | None = None, **overrides: Any) -> None:
-        gains = gains if gains is not None else ControllerGains()
-        fields = {f.name for f in dataclasses.fields(ControllerGains)}
-        for name in overrides:
-            if name not in fields:
-                raise ScenarioError(name, f"unknown gain; gains are {sorted(fields)}")
-        self.gains: ControllerGains = dataclasses.replace(gains, **overrides)
-        self.agents: list[str] = list(env.possible_agents)
-        self.dt = float(env.options.dt)
-        dynamics = env.options.dynamics
-        self._max_speed = {a: float(dynamics[i].max_speed) for i, a in enumerate(self.agents)}
-        self._max_turn = {a: float(dynamics[i].max_turn_rate) for i, a in enumerate(self.agents)}
-        self._max_pan = {a: float(dynamics[i].max_pan_rate) for i, a in enumerate(self.agents)}
-        self.reset()
+        self.batch = BatchFormationController.from_env(env, 1, gains, **overrides)
+        self.gains: ControllerGains = self.batch.gains
+        self.agents: list[str] = list(self.batch.agents)
+        self.dt = self.batch.dt
+        self._index = {a: i for i, a in enumerate(self.agents)}
+        self.trackers: dict[str, TargetTracker] = {
+            a: TargetTracker.view(self.batch.bank, 0, i) for a, i in self._index.items()
+        }
+        size = self.batch.observation_size
+        self._obs = np.zeros((1, len(self.agents), size), dtype=np.float64)
 
     def reset(self) -> None:
         """Forget every estimate and odometry: call at the start of each episode."""
-        g = self.gains
-        self.trackers: dict[str, TargetTracker] = {
-            a: TargetTracker(
-                self.dt,
-                g.alpha,
-                g.beta,
-                g.heading_speed,
-                g.turn_smoothing,
-                g.coast_time,
-                g.stale_decay,
-                g.reset_distance,
-                g.course_alpha,
-                g.course_beta,
-                g.speed_smoothing,
-                g.prior_speed,
-            )
-            for a in self.agents
-        }
-        self._edges: dict[str, tuple[float, ...]] = {}
+        self.batch.reset()
 
     def act(
         self, observations: Mapping[str, np.ndarray], halted: Collection[str] = ()
     ) -> dict[str, np.ndarray]:
         """Actions for every agent in ``observations``; call once per env step.
+
+        Agents missing from ``observations`` keep their estimates as they are.
 
         Args:
             observations: Each agent's observation vector (as the env returns them).
@@ -282,142 +158,16 @@ class FormationController:
         Returns:
             Per agent a float32 ``(3,)`` action in [-1, 1]: forward, turn, pan rate.
         """
-        return {
-            agent: self._act(agent, np.asarray(obs, dtype=np.float64), agent in halted)
-            for agent, obs in observations.items()
-        }
-
-    def _act(self, agent: str, o: npt.NDArray[np.float64], halted: bool) -> np.ndarray:
-        tracker = self.trackers[agent]
-        tracker.step(_finite(o[_I["speed"]]), _finite(o[_I["turn_rate"]]))
-        edge = tuple(_finite(o[_I[name]]) for name in _EDGE)
-        if self._edges.get(agent) != edge:
-            self._edges[agent] = edge
-            tracker.restart()
-        if o[_I["is_leader"]] > 0.5 or o[_I["has_target"]] < 0.5:
-            return np.zeros(3, dtype=np.float32)
-        separation = _finite(o[_I["separation"]])
-        if o[_I["detected"]] > 0.5 and separation > 0.0:
-            tracker.update(separation, _finite(o[_I["bearing"]]))
-        forward = turn = 0.0
-        if tracker.has_track and not halted:
-            forward, turn = self._drive(agent, tracker, o)
-        pan = self._pan(agent, tracker, o, forward, turn)
-        action: npt.NDArray[np.float32] = np.clip(
-            np.array([forward, turn, pan], dtype=np.float32), -1.0, 1.0
-        )
-        return action
-
-    def _drive(
-        self, agent: str, t: TargetTracker, o: npt.NDArray[np.float64]
-    ) -> tuple[float, float]:
-        """Normalised forward and turn commands of the chosen law, saturated."""
-        g = self.gains
-        d = g.offset
-        s_d, b_d = _finite(o[_I["desired_separation"]]), _finite(o[_I["desired_bearing"]])
-        v_max, w_max = self._max_speed[agent], self._max_turn[agent]
-        th_i, th_j = t.course, t.theta
-        v_i, w_i = t.course_speed, t.course_rate
-        if g.law == "align":
-            v, w = self._align(t, o, s_d, b_d)
-            v = min(max(v, -g.max_reverse * v_max), g.max_forward * v_max)
-            w = min(max(w, -g.max_turn * w_max), g.max_turn * w_max)
-            return v / v_max, w / w_max
-        gx = -s_d * math.cos(b_d) + d  # goal of the off-axle point, target frame
-        gy = -s_d * math.sin(b_d)
-        qx = t.x + d * math.cos(th_j) - t.px  # off-axle point from the target
-        qy = t.y + d * math.sin(th_j) - t.py
-        if g.law == "l-psi":
-            ell, l_d = math.hypot(qx, qy), math.hypot(gx, gy)
-            psi = wrap(math.atan2(qy, qx) - th_i)
-            psi_d = math.atan2(gy, gx)
-            gamma = th_i + psi - th_j
-            a = g.separation_gain * (l_d - ell) + v_i * math.cos(psi)
-            b = g.bearing_gain * ell * wrap(psi_d - psi) - v_i * math.sin(psi) + ell * w_i
-            v = a * math.cos(gamma) - b * math.sin(gamma)
-            w = (a * math.sin(gamma) + b * math.cos(gamma)) / d
-        else:
-            c, s = math.cos(th_i), math.sin(th_i)
-            rx, ry = c * gx - s * gy, s * gx + c * gy  # goal offset in the odometry frame
-            fx = v_i * c - w_i * ry + g.vtp_gain * (rx - qx)
-            fy = v_i * s + w_i * rx + g.vtp_gain * (ry - qy)
-            v = math.cos(th_j) * fx + math.sin(th_j) * fy
-            w = (-math.sin(th_j) * fx + math.cos(th_j) * fy) / d
-        kept = t.view_heading(th_j + w * self.dt, *_window(o, g.view_margin))
-        if kept is not None:
-            w = w_i + g.heading_gain * wrap(kept - th_j)
-        low, high = -g.max_reverse * v_max, g.max_forward * v_max
-        scale = 1.0
-        if v > high > 0.0:
-            scale = high / v
-        elif v < low < 0.0:
-            scale = low / v
-        elif not low <= v <= high:
-            scale = 0.0
-        if abs(w) * scale > g.max_turn * w_max:
-            scale = g.max_turn * w_max / abs(w)
-        return v * scale / v_max, w * scale / w_max
-
-    def _align(
-        self, t: TargetTracker, o: npt.NDArray[np.float64], s_d: float, b_d: float
-    ) -> tuple[float, float]:
-        """Unsaturated forward speed (m/s) and turn rate (rad/s) of the align law."""
-        g = self.gains
-        th_c, w_c, v_c = t.course, t.course_rate, t.course_speed
-        c, s = math.cos(th_c), math.sin(th_c)
-        cx, cy = -s_d * math.cos(b_d), -s_d * math.sin(b_d)  # goal from the target, course frame
-        ex = t.px + c * cx - s * cy - t.x
-        ey = t.py + s * cx + c * cy - t.y
-        ux = v_c - w_c * cy + g.along_gain * (c * ex + s * ey)
-        uy = w_c * cx + g.lateral_gain * (-s * ex + c * ey)
-        dev = math.atan2(uy, max(abs(ux), g.min_speed))
-        dev = min(max(dev, -g.max_deviation), g.max_deviation)
-        goal = th_c + dev
-        kept = t.view_heading(goal, *_window(o, g.view_margin))
-        if kept is not None:
-            goal = kept
-        err = wrap(t.theta - th_c)
-        v = ux * math.cos(err) + uy * math.sin(err)
-        return v, w_c + g.heading_gain * wrap(goal - t.theta)
-
-    def _pan(
-        self,
-        agent: str,
-        t: TargetTracker,
-        o: npt.NDArray[np.float64],
-        forward: float,
-        turn: float,
-    ) -> float:
-        """Normalised pan-rate command aiming the field of view's centre at the target."""
-        pan = _finite(o[_I["pan"]])
-        centre = 0.5 * (_finite(o[_I["fov_min"]]) + _finite(o[_I["fov_max"]]))
-        if t.has_track and not t.stale:
-            dt = self.dt
-            w = turn * self._max_turn[agent]
-            heading = t.theta + w * dt
-            mid = t.theta + 0.5 * w * dt
-            step = forward * self._max_speed[agent] * dt
-            dx = t.px + t.ux * dt - (t.x + step * math.cos(mid))
-            dy = t.py + t.uy * dt - (t.y + step * math.sin(mid))
-            bearing = math.atan2(dy, dx) - heading
-        else:
-            bearing = _finite(o[_I["desired_bearing"]]) + wrap(t.heading - t.theta)
-        rate = self.gains.pan_gain * wrap(bearing - pan - centre)
-        low, high = _finite(o[_I["pan_min"]]), _finite(o[_I["pan_max"]])
-        if low <= high:
-            rate = (min(max(pan + rate * self.dt, low), high) - pan) / self.dt
-        max_rate = self._max_pan[agent]
-        return max(-1.0, min(1.0, rate / max_rate))
-
-
-def _window(o: npt.NDArray[np.float64], margin: float) -> tuple[float, float]:
-    """Bearings from the heading (rad) the sensor can see, ``margin`` inside the edges."""
-    low = _finite(o[_I["pan_min"]]) + _finite(o[_I["fov_min"]]) + margin
-    high = _finite(o[_I["pan_max"]]) + _finite(o[_I["fov_max"]]) - margin
-    return low, high
-
-
-def _finite(value: Any) -> float:
-    """``value`` as a float, 0.0 when it is not finite (a defensive guard on observations)."""
-    x = float(value)
-    return x if math.isfinite(x) else 0.0
+        n = len(self.agents)
+        obs = self._obs
+        active = np.zeros((1, n), dtype=np.bool_)
+        halt = np.zeros((1, n), dtype=np.bool_)
+        rows = []
+        for agent, o in observations.items():
+            i = self._index[agent]
+            obs[0, i] = o
+            active[0, i] = True
+            halt[0, i] = agent in halted
+            rows.append((agent, i))
+        out = self.batch.act(obs, halt, active)
+        return {agent: out[0, i] for agent, i in rows}

@@ -43,27 +43,80 @@ them from what the follower itself measures (SI units: m, rad, s):
 
 A new track (a new edge, or the first detection) starts with the follower's
 own velocity and heading: robots of a formation move alike.
+
+**Layout.** The trackers of ``B`` teams of ``N`` robots live in one
+:class:`TrackerBank`: a ``(B, N, 14)`` float64 state array, a ``(B, N)`` bool
+array ``has_track`` and a ``(B, N)`` int64 array ``updates``. The numba kernels
+of :mod:`~formation_env.baselines.kernels` (``track_step``, ``track_update``,
+``track_restart``, ``view_heading``) advance one robot ``(b, n)`` of it; the
+controller's kernel calls them in its loop over teams and robots.
+:class:`TargetTracker` is one robot's view of a bank (or a bank of its own).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
-from formation_env.world.angles import wrap
+import numpy as np
+import numpy.typing as npt
 
-__all__ = ["TargetTracker"]
+from formation_env.baselines import kernels as k
+from formation_env.baselines.kernels import hypot_py
+from formation_env.world import angles
 
-_N0 = 2
-_MAX_TURN = 2.0  # rad/s: no robot turns faster; clips the turn rate's raw samples
+__all__ = ["TargetTracker", "TrackerBank"]
+
+Floats = npt.NDArray[np.float64]
+Flags = npt.NDArray[np.bool_]
+Counts = npt.NDArray[np.int64]
+
+
+class TrackerBank:
+    """The :class:`TargetTracker` state of ``B`` teams of ``N`` robots, as arrays.
+
+    Args:
+        shape: ``(B, N)``.
+        params: The tracker's parameters, in :class:`TargetTracker`'s argument order.
+
+    Attributes:
+        params: ``(12,)`` float64 parameter vector.
+        state: ``(B, N, 14)`` float64 state (columns ``X`` ... ``LOST_TIME``).
+        has_track: ``(B, N)`` bool, whether there is a target estimate.
+        updates: ``(B, N)`` int64, corrections of the current track.
+    """
+
+    def __init__(self, shape: tuple[int, int], params: Sequence[float]) -> None:
+        if len(params) != k.NUM_PARAMS:
+            raise ValueError(f"expected {k.NUM_PARAMS} tracker parameters, got {len(params)}")
+        self.params: Floats = np.array([float(v) for v in params], dtype=np.float64)
+        self.state: Floats = np.zeros((*shape, k.NUM_COLUMNS), dtype=np.float64)
+        self.has_track: Flags = np.zeros(shape, dtype=np.bool_)
+        self.updates: Counts = np.zeros(shape, dtype=np.int64)
+
+    def reset(self, teams: Sequence[int] | None = None) -> None:
+        """Forget odometry and estimates of all teams, or of the team indices ``teams``."""
+        index = slice(None) if teams is None else np.asarray(teams, dtype=np.intp)
+        self.state[index] = 0.0
+        self.has_track[index] = False
+        self.updates[index] = 0
 
 
 class TargetTracker:
     """One follower's odometry and its estimate of its target's motion (see module docstring).
 
+    Built from the parameters, it owns a one-robot :class:`TrackerBank`;
+    :meth:`view` gives robot ``(b, n)`` of an existing bank instead (the
+    controllers' ``trackers``). Either way it reads and advances the bank's arrays.
+
+    Args:
+        dt: Step, s. The others: as :class:`~formation_env.baselines.gains.ControllerGains`.
+
     Attributes:
         x: Own position in the odometry frame, m.
         y: Own position in the odometry frame, m.
         theta: Own heading in the odometry frame, rad.
+        speed: Own last observed forward speed, m/s.
         has_track: Whether there is a target estimate (a detection since the last restart).
         px: Estimated target position, m.
         py: Estimated target position, m.
@@ -75,6 +128,7 @@ class TargetTracker:
         course_rate: Smoothed target turn rate ``omega_c``, rad/s.
         course_speed: Smoothed target speed ``v_c``, m/s.
         lost_time: Seconds since the last detection (0 while detected).
+        updates: Corrections of the current track.
     """
 
     def __init__(
@@ -92,138 +146,87 @@ class TargetTracker:
         speed_smoothing: float = 1.0,
         prior_speed: float = 0.0,
     ) -> None:
-        self.dt = dt
-        self.alpha = alpha
-        self.beta = beta
-        self.heading_speed = heading_speed
-        self.turn_smoothing = turn_smoothing
-        self.coast_time = coast_time
-        self.stale_decay = stale_decay
-        self.reset_distance = reset_distance
-        self.course_alpha = course_alpha
-        self.course_beta = course_beta
-        self.speed_smoothing = speed_smoothing
-        self.prior_speed = prior_speed
-        self.x = self.y = self.theta = 0.0
-        self.speed = 0.0
-        self.restart()
+        params = [dt, alpha, beta, heading_speed, turn_smoothing, coast_time, stale_decay]
+        params += [reset_distance, course_alpha, course_beta, speed_smoothing, prior_speed]
+        self._bank, self._b, self._n = TrackerBank((1, 1), params), 0, 0
 
-    def restart(self) -> None:
-        """Forget the target estimate (keep the odometry): a new edge or episode."""
-        self.has_track = False
-        self.px = self.py = self.ux = self.uy = 0.0
-        self.heading = self.course = self.theta
-        self.turn_rate = self.course_rate = 0.0
-        self.course_speed = self.speed
-        self.lost_time = 0.0
-        self.updates = 0
+    @classmethod
+    def view(cls, bank: TrackerBank, b: int, n: int) -> TargetTracker:
+        """Robot ``n`` of team ``b`` of ``bank``."""
+        tracker = cls.__new__(cls)
+        tracker._bank, tracker._b, tracker._n = bank, b, n
+        return tracker
+
+    def _get(self, column: int) -> float:
+        return float(self._bank.state[self._b, self._n, column])
+
+    x = property(lambda self: self._get(k.X))
+    y = property(lambda self: self._get(k.Y))
+    theta = property(lambda self: self._get(k.THETA))
+    speed = property(lambda self: self._get(k.SPEED))
+    px = property(lambda self: self._get(k.PX))
+    py = property(lambda self: self._get(k.PY))
+    ux = property(lambda self: self._get(k.UX))
+    uy = property(lambda self: self._get(k.UY))
+    heading = property(lambda self: self._get(k.HEADING))
+    turn_rate = property(lambda self: self._get(k.TURN_RATE))
+    course = property(lambda self: self._get(k.COURSE))
+    course_rate = property(lambda self: self._get(k.COURSE_RATE))
+    course_speed = property(lambda self: self._get(k.COURSE_SPEED))
+    lost_time = property(lambda self: self._get(k.LOST_TIME))
+
+    @property
+    def has_track(self) -> bool:
+        """Whether there is a target estimate."""
+        return bool(self._bank.has_track[self._b, self._n])
+
+    @property
+    def updates(self) -> int:
+        """Corrections of the current track."""
+        return int(self._bank.updates[self._b, self._n])
 
     @property
     def stale(self) -> bool:
         """Whether the estimate has gone without a detection for longer than ``coast_time``."""
-        return self.lost_time > self.coast_time
+        return bool(self.lost_time > self._bank.params[k.COAST_TIME])
 
     @property
     def target_speed(self) -> float:
         """Estimated forward speed of the target, m/s."""
-        return math.hypot(self.ux, self.uy)
+        return hypot_py(self.ux, self.uy)
+
+    def restart(self) -> None:
+        """Forget the target estimate (keep the odometry): a new edge or episode."""
+        bank = self._bank
+        k.track_restart(bank.state, bank.has_track, bank.updates, self._b, self._n)
 
     def step(self, speed: float, turn_rate: float) -> None:
         """Advance the odometry by one step at the observed ``speed`` and ``turn_rate``."""
-        dt = self.dt
-        mid = self.theta + 0.5 * turn_rate * dt
-        self.x += speed * dt * math.cos(mid)
-        self.y += speed * dt * math.sin(mid)
-        self.theta = wrap(self.theta + turn_rate * dt)
-        self.speed = speed
-        if not self.has_track:
-            self.heading = self.course = self.theta
-            self.course_speed = speed
-            return
-        self.px += self.ux * dt
-        self.py += self.uy * dt
-        self.course = wrap(self.course + self.course_rate * dt)
-        self.lost_time += dt
-        if self.stale:
-            fade = math.exp(-dt / self.stale_decay)
-            self.ux *= fade
-            self.uy *= fade
-            self.course_rate *= fade
-            self.course_speed *= fade
+        bank = self._bank
+        k.track_step(bank.params, bank.state, bank.has_track, self._b, self._n, speed, turn_rate)
 
     def update(self, separation: float, bearing: float) -> None:
         """Correct the estimate with a detection (separation m, bearing rad from the heading)."""
-        angle = self.theta + bearing
-        zx = self.x + separation * math.cos(angle)
-        zy = self.y + separation * math.sin(angle)
-        self.lost_time = 0.0
-        if not self.has_track:
-            self.has_track = True
-            self.px, self.py = zx, zy
-            speed = self.speed if abs(self.speed) > self.heading_speed else self.prior_speed
-            self.ux = speed * math.cos(self.theta)
-            self.uy = speed * math.sin(self.theta)
-            self.heading = self.course = self.theta
-            self.turn_rate = self.course_rate = 0.0
-            self.course_speed = speed
-            self.updates = 1
-            return
-        rx, ry = zx - self.px, zy - self.py
-        if math.hypot(rx, ry) > self.reset_distance:
-            self.px, self.py = zx, zy
-            return
-        self.updates += 1
-        n = self.updates + _N0
-        alpha = max(self.alpha, 2.0 * (2 * n - 1) / (n * (n + 1)))
-        beta = max(self.beta, 6.0 / (n * (n + 1)))
-        gain = beta / self.dt
-        self.px += alpha * rx
-        self.py += alpha * ry
-        self.ux += gain * rx
-        self.uy += gain * ry
-        if beta <= 3.0 * self.beta:  # the velocity has settled enough to give a heading
-            self._turn()
-
-    def _turn(self) -> None:
-        speed = self.target_speed
-        self.course_speed += self.speed_smoothing * (speed - self.course_speed)
-        if speed <= self.heading_speed:
-            self.turn_rate *= 1.0 - self.turn_smoothing
-            self.course_rate *= 1.0 - self.turn_smoothing
-            return
-        heading = math.atan2(self.uy, self.ux)
-        raw = wrap(heading - self.heading) / self.dt
-        raw = max(-_MAX_TURN, min(_MAX_TURN, raw))
-        self.turn_rate += self.turn_smoothing * (raw - self.turn_rate)
-        self.heading = heading
-        r = wrap(heading - self.course)
-        self.course = wrap(self.course + self.course_alpha * r)
-        rate = self.course_rate + self.course_beta / self.dt * r
-        self.course_rate = max(-_MAX_TURN, min(_MAX_TURN, rate))
+        bank = self._bank
+        k.track_update(
+            bank.params, bank.state, bank.has_track, bank.updates, self._b, self._n,
+            float(separation), float(bearing),
+        )  # fmt: skip
 
     def relative(self) -> tuple[float, float]:
         """Estimated separation (m) and bearing from the own heading (rad) of the target."""
         dx, dy = self.px - self.x, self.py - self.y
-        return math.hypot(dx, dy), wrap(math.atan2(dy, dx) - self.theta)
+        return hypot_py(dx, dy), angles.wrap(math.atan2(dy, dx) - self.theta)
 
     def view_heading(self, heading: float, low: float, high: float) -> float | None:
         """``heading`` moved to keep the target's bearing within ``[low, high]``, or None.
 
-        ``low`` and ``high`` bound the bearing from the heading (rad) at which the
-        target stays in view (the window shrunk to its centre when ``low > high``).
-        Returns None when ``heading`` already keeps it in view, or the estimate is
-        missing or stale.
+        See :func:`~formation_env.baselines.kernels.view_heading`: None when
+        ``heading`` already keeps the target in view, or the estimate is missing or stale.
         """
-        dx, dy = self.px - self.x, self.py - self.y
-        if not self.has_track or self.stale or math.hypot(dx, dy) < 1e-3:
-            return None
-        if low > high:
-            low = high = 0.5 * (low + high)
-        if high - low >= 2.0 * math.pi:
-            return None
-        phi = math.atan2(dy, dx)
-        centre, half = 0.5 * (low + high), 0.5 * (high - low)
-        offset = wrap(wrap(phi - heading) - centre)
-        if abs(offset) <= half:
-            return None
-        return wrap(phi - centre - math.copysign(half, offset))
+        bank = self._bank
+        moved, kept = k.view_heading(
+            bank.params, bank.state, bank.has_track, self._b, self._n,
+            float(heading), float(low), float(high),
+        )  # fmt: skip
+        return float(kept) if moved else None

@@ -1,0 +1,141 @@
+"""Gains of the scripted follower controller (see :mod:`~formation_env.baselines.controller`).
+
+Units are SI: metres, radians, seconds. :class:`ControllerGains` is shared by
+:class:`~formation_env.baselines.controller.FormationController` and
+:class:`~formation_env.baselines.batch_controller.BatchFormationController`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from formation_env.errors import ScenarioError
+
+__all__ = ["LAWS", "ControllerGains", "resolve_gains"]
+
+LAWS: tuple[str, ...] = ("align", "l-psi", "vtp")
+"""The control laws :class:`ControllerGains` accepts."""
+
+
+@dataclass(frozen=True)
+class ControllerGains:
+    """Gains of the follower controller (defaults suit AIBO-like robots, 0.3 m/s).
+
+    Attributes:
+        law: ``"l-psi"`` (Desai et al. 2001), ``"vtp"`` (virtual target point) or
+            ``"align"`` (course-frame alignment).
+        separation_gain: ``a1`` of the l-psi law, 1/s.
+        bearing_gain: ``a2`` of the l-psi law, 1/s.
+        vtp_gain: ``k`` of the vtp law, 1/s.
+        offset: ``d``, distance of the controlled point ahead of the centre, m (> 0).
+        pan_gain: Pan-rate gain, 1/s.
+        max_forward: Largest forward speed, as a fraction of the robot's max speed.
+        max_reverse: Largest backward speed, as a fraction of the robot's max speed.
+        max_turn: Largest turn rate, as a fraction of the robot's max turn rate.
+        alpha: Position gain of the alpha-beta filter, in (0, 1].
+        beta: Velocity gain of the alpha-beta filter, in (0, 2).
+        heading_speed: Estimated target speed below which its heading is held, m/s.
+        turn_smoothing: Smoothing constant of the target's turn rate, in (0, 1].
+        coast_time: Seconds without a detection after which the estimate is stale.
+        stale_decay: Time constant of the stale estimate's slowing down, s.
+        reset_distance: Filter residual that restarts the position estimate, m.
+        course_alpha: Angle gain of the course (smoothed target heading) filter, in (0, 1].
+        course_beta: Rate gain of the course filter, in [0, 1).
+        speed_smoothing: Smoothing constant of the course speed, in (0, 1].
+        along_gain: ``k_x`` of the align law, 1/s.
+        lateral_gain: ``k_y`` of the align law, 1/s.
+        heading_gain: ``k_theta`` of the align law and of view keeping, 1/s.
+        max_deviation: Largest heading deviation from the course in the align law, rad.
+        view_margin: Margin kept inside the reachable view window's edges, rad.
+        min_speed: Speed floor ``v_0`` of the align law's steering angle, m/s.
+        prior_speed: Speed given to a new track while the follower stands still, m/s.
+    """
+
+    law: str = "l-psi"
+    separation_gain: float = 1.0
+    bearing_gain: float = 1.0
+    vtp_gain: float = 1.0
+    offset: float = 0.12
+    pan_gain: float = 6.0
+    max_forward: float = 1.0
+    max_reverse: float = 0.5
+    max_turn: float = 1.0
+    alpha: float = 0.15
+    beta: float = 0.03
+    heading_speed: float = 0.04
+    turn_smoothing: float = 0.15
+    coast_time: float = 2.0
+    stale_decay: float = 1.0
+    reset_distance: float = 0.4
+    course_alpha: float = 0.15
+    course_beta: float = 0.01
+    speed_smoothing: float = 0.05
+    along_gain: float = 1.0
+    lateral_gain: float = 1.0
+    heading_gain: float = 2.0
+    max_deviation: float = 0.35
+    view_margin: float = 0.12
+    min_speed: float = 0.05
+    prior_speed: float = 0.12
+
+    def __post_init__(self) -> None:
+        if self.law not in LAWS:
+            raise ScenarioError("law", f"must be one of {list(LAWS)}, got {self.law!r}")
+        bounds: dict[str, tuple[float, bool, float, bool]] = {  # low, closed, high, closed
+            "separation_gain": (0.0, False, math.inf, False),
+            "bearing_gain": (0.0, False, math.inf, False),
+            "vtp_gain": (0.0, False, math.inf, False),
+            "offset": (0.0, False, math.inf, False),
+            "pan_gain": (0.0, False, math.inf, False),
+            "max_forward": (0.0, False, 1.0, True),
+            "max_reverse": (0.0, True, 1.0, True),
+            "max_turn": (0.0, False, 1.0, True),
+            "alpha": (0.0, False, 1.0, True),
+            "beta": (0.0, False, 2.0, False),
+            "heading_speed": (0.0, False, math.inf, False),
+            "turn_smoothing": (0.0, False, 1.0, True),
+            "coast_time": (0.0, False, math.inf, False),
+            "stale_decay": (0.0, False, math.inf, False),
+            "reset_distance": (0.0, False, math.inf, False),
+            "course_alpha": (0.0, False, 1.0, True),
+            "course_beta": (0.0, True, 1.0, False),
+            "speed_smoothing": (0.0, False, 1.0, True),
+            "along_gain": (0.0, False, math.inf, False),
+            "lateral_gain": (0.0, False, math.inf, False),
+            "heading_gain": (0.0, False, math.inf, False),
+            "max_deviation": (0.0, False, math.pi / 2, False),
+            "view_margin": (0.0, True, math.inf, False),
+            "min_speed": (0.0, False, math.inf, False),
+            "prior_speed": (0.0, True, math.inf, False),
+        }
+        for name, (low, low_closed, high, high_closed) in bounds.items():
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ScenarioError(name, f"expected a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ScenarioError(name, f"must be finite, got {value!r}")
+            if value < low or (value == low and not low_closed):
+                raise ScenarioError(
+                    name, f"must be {'>=' if low_closed else '>'} {low:g}, got {value!r}"
+                )
+            if value > high or (value == high and not high_closed):
+                raise ScenarioError(
+                    name, f"must be {'<=' if high_closed else '<'} {high:g}, got {value!r}"
+                )
+
+
+def resolve_gains(gains: ControllerGains | None, overrides: dict[str, Any]) -> ControllerGains:
+    """``gains`` (default :class:`ControllerGains`) with the fields in ``overrides`` replaced.
+
+    Raises:
+        ScenarioError: A bad gain or an unknown field, named in the message.
+    """
+    gains = gains if gains is not None else ControllerGains()
+    fields = {f.name for f in dataclasses.fields(ControllerGains)}
+    for name in overrides:
+        if name not in fields:
+            raise ScenarioError(name, f"unknown gain; gains are {sorted(fields)}")
+    return dataclasses.replace(gains, **overrides)
