@@ -61,7 +61,6 @@ __all__ = [
     "marker_visibility",
     "sense",
     "sense_teams",
-    "sense_unchecked",
     "wrap_angle",
 ]
 
@@ -327,39 +326,11 @@ def sense(
     index = _check_targets(targets, n)
     walls = _check_segments(segments)
     last = None if previous is None else _flags(previous, n, "previous")
-    return sense_unchecked(
-        points, heading, pan, geometry, index, walls, works, marker, model, rng, body, last
-    )
-
-
-def sense_unchecked(
-    positions: FloatArray,
-    headings: FloatArray,
-    pans: FloatArray,
-    geometry: SensorGeometry,
-    targets: IntArray,
-    segments: FloatArray,
-    working: BoolArray,
-    visibility: FloatArray,
-    model: DetectionModel,
-    rng: np.random.Generator,
-    radii: FloatArray,
-    previous: BoolArray | None = None,
-) -> Readings:
-    """:func:`sense` without argument checks: one team through :func:`sense_teams`.
-
-    The arguments are those of :func:`sense` as float64 (``targets``: intp,
-    ``working``: bool) arrays of the right shapes; ``radii`` is required.
-    """
     frame = SensingFrame(
-        positions[None],
-        headings[None],
-        pans[None],
-        targets[None],
-        working[None],
-        None if previous is None else previous[None],
-    )
-    readings = sense_teams(frame, geometry, radii, visibility, segments, model, (rng,))
+        points[None], heading[None], pan[None], index[None], works[None],
+        None if last is None else last[None],
+    )  # fmt: skip
+    readings = sense_teams(frame, geometry, body, marker, walls, model, (rng,))
     return Readings(*(getattr(readings, f.name)[0] for f in dataclasses.fields(Readings)))
 
 
