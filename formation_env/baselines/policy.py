@@ -34,7 +34,7 @@ from formation_env.baselines.protocol import (
 )
 from formation_env.errors import ScenarioError
 
-__all__ = ["POLICIES", "ScriptedPolicy", "make_policy"]
+__all__ = ["POLICIES", "ScriptedPolicy", "make_policy", "split_params"]
 
 POLICIES: tuple[str, ...] = ("fixed", *VARIANTS)
 """Policy names: ``fixed`` (the initial graph, no protocol: robots never stop or
@@ -84,6 +84,27 @@ class ScriptedPolicy:
         return f"ScriptedPolicy({self.name!r})"
 
 
+def split_params(name: str, params: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Check a policy name and split its parameters into controller gains and protocol settings.
+
+    Raises:
+        ScenarioError: An unknown policy or parameter, or protocol settings for ``fixed``.
+    """
+    if name not in POLICIES:
+        raise ScenarioError("policy", f"unknown policy {name!r}; policies are {list(POLICIES)}")
+    unknown = sorted(set(params) - _GAINS - _PROTOCOL)
+    if unknown:
+        raise ScenarioError(
+            unknown[0],
+            f"unknown policy parameter; parameters are {sorted(_GAINS | _PROTOCOL)}",
+        )
+    gains = {k: v for k, v in params.items() if k in _GAINS}
+    config = {k: v for k, v in params.items() if k in _PROTOCOL}
+    if name == "fixed" and config:
+        raise ScenarioError(sorted(config)[0], "the fixed policy runs no protocol")
+    return gains, config
+
+
 def make_policy(name: str, env: Any, **params: Any) -> ScriptedPolicy:
     """The scripted policy ``name`` (one of :data:`POLICIES`) for ``env``.
 
@@ -98,18 +119,7 @@ def make_policy(name: str, env: Any, **params: Any) -> ScriptedPolicy:
     Raises:
         ScenarioError: An unknown policy or parameter, or a bad value (named).
     """
-    if name not in POLICIES:
-        raise ScenarioError("policy", f"unknown policy {name!r}; policies are {list(POLICIES)}")
-    unknown = sorted(set(params) - _GAINS - _PROTOCOL)
-    if unknown:
-        raise ScenarioError(
-            unknown[0],
-            f"unknown policy parameter; parameters are {sorted(_GAINS | _PROTOCOL)}",
-        )
-    gains = {k: v for k, v in params.items() if k in _GAINS}
-    config = {k: v for k, v in params.items() if k in _PROTOCOL}
-    if name == "fixed" and config:
-        raise ScenarioError(sorted(config)[0], "the fixed policy runs no protocol")
+    gains, config = split_params(name, params)
     controller = FormationController(env, **gains)
     protocol = None if name == "fixed" else SwitchingProtocol(env, variant=name, **config)
     return ScriptedPolicy(name, controller, protocol)

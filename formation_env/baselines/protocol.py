@@ -93,8 +93,8 @@ from formation_env.baselines.messages import (
     SwitchEvent,
 )
 from formation_env.baselines.robot_protocol import MOVING, WAITING, RobotProtocol, Team
+from formation_env.core.team import TeamControls
 from formation_env.envs import layout
-from formation_env.envs.formation_v0 import FormationEnv
 from formation_env.errors import ScenarioError
 from formation_env.frozen import FrozenMapping
 from formation_env.graphs.switching import ImpossibleMonitoringTable, additive_update
@@ -133,7 +133,7 @@ class SwitchingProtocol:
     """
 
     def __init__(
-        self, env: FormationEnv, config: ProtocolConfig | None = None, **overrides: Any
+        self, env: TeamControls, config: ProtocolConfig | None = None, **overrides: Any
     ) -> None:
         config = config if config is not None else ProtocolConfig()
         fields = {f.name for f in dataclasses.fields(ProtocolConfig)}
@@ -180,6 +180,25 @@ class SwitchingProtocol:
         self._prior_pause = False
         self._open_since: int | None = None
 
+    @property
+    def big_loss(self) -> int:
+        """Lost frames beyond which a robot declares its target lost (its episode's threshold)."""
+        return self._big_loss
+
+    @property
+    def active(self) -> bool:
+        """Whether a switch is under way (someone waits or has messages to send)."""
+        return self._active
+
+    def idle_step(self, has_cycle: bool) -> None:
+        """A step in which nothing happens: no message, no loss, no switch under way.
+
+        What :meth:`step` does then, for callers that know it without looking
+        at every robot's observation (the batched runner checks all teams at once).
+        """
+        self._team.step += 1
+        self.stats.cycle_steps += has_cycle
+
     def graphs_agree(self) -> bool:
         """Whether every instance holds the same graph (leader, targets, sensors)."""
         views = {(r.graph.leader, r.graph.target, r.graph.sensor) for r in self._order}
@@ -211,8 +230,7 @@ class SwitchingProtocol:
             for name in team.names
             if (row := observations.get(name)) is not None
         ):
-            team.step += 1
-            stats.cycle_steps += self.env.has_cycle
+            self.idle_step(self.env.has_cycle)
             return frozenset()
         env = self.env
         for robot in self._order:

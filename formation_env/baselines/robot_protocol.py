@@ -25,7 +25,7 @@ from formation_env.baselines.messages import (
     ProtocolConfig,
     Wait,
 )
-from formation_env.envs.formation_v0 import FormationEnv
+from formation_env.core.team import TeamControls
 from formation_env.errors import NoLegalControlGraphError
 from formation_env.graphs.control import ControlGraph, evaluate_control_graph
 from formation_env.graphs.switching import (
@@ -67,7 +67,7 @@ class _Deferred:
 class Team:
     """What the instances share: the env (their radio and actuators) and the bookkeeping."""
 
-    def __init__(self, env: FormationEnv, config: ProtocolConfig, coordinator: str) -> None:
+    def __init__(self, env: TeamControls, config: ProtocolConfig, coordinator: str) -> None:
         self.env = env
         self.config = config
         self.names: tuple[str, ...] = tuple(env.possible_agents)

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from formation_env.baselines import LEADER_KEYS, METRIC_KEYS, run_scripted
+from formation_env.baselines.batch import run_scripted_batch
+from formation_env.baselines.episode import EpisodeResult
 from formation_env.errors import ScenarioError
 from formation_env.scenario import Scenario
 from formation_env.world.noise import NOISE_MODELS, noise_model
@@ -35,6 +37,7 @@ __all__ = [
     "map_rows",
     "robot_columns",
     "run_trial",
+    "run_trial_batch",
     "run_trials",
 ]
 
@@ -129,12 +132,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
     Raises:
         ScenarioError: A bad setting of the trial, named.
     """
-    params = dict(trial.policy_params)
-    for column, _ in trial.labels:
-        if column in TRIAL_COLUMNS:
-            raise ScenarioError("labels", f"{column!r} is already a column of every row")
-    detection = noise_model(trial.noise)
-    options: dict[str, Any] = {} if detection is None else {"detection": detection}
+    _check_labels(trial)
     result = run_scripted(
         trial.policy,
         trial.scenario,
@@ -144,9 +142,73 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         seed=trial.seed,
         big_loss=trial.big_loss,
         max_cycles=trial.max_cycles,
-        policy_params=params or None,
-        **options,
+        policy_params=dict(trial.policy_params) or None,
+        **_noise(trial),
     )
+    return _row(trial, result)
+
+
+def run_trial_batch(trials: Sequence[Trial]) -> list[dict[str, Any]]:
+    """Run trials that differ only in their seeds and row labels as one batch of teams.
+
+    The rows are exactly those of :func:`run_trial` for each trial, in order:
+    team ``b`` of the batch is the single episode with its seed.
+
+    Raises:
+        ScenarioError: A bad setting, named, or trials whose settings differ
+            in more than seed and labels (field ``trials``).
+    """
+    if not trials:
+        return []
+    first = trials[0]
+    if any(_settings(t) != _settings(first) for t in trials):
+        raise ScenarioError("trials", "a batch must share every setting but seeds and labels")
+    for trial in trials:
+        _check_labels(trial)
+    results = run_scripted_batch(
+        first.policy,
+        first.scenario,
+        first.course,
+        [t.seed for t in trials],
+        faults=first.faults,
+        message_loss=first.message_loss,
+        big_loss=first.big_loss,
+        max_cycles=first.max_cycles,
+        policy_params=dict(first.policy_params) or None,
+        **_noise(first),
+    )
+    return [_row(t, r) for t, r in zip(trials, results, strict=True)]
+
+
+def _settings(trial: Trial) -> tuple[Any, ...]:
+    """Everything an episode depends on but its seed."""
+    return (
+        trial.policy,
+        trial.scenario,
+        trial.course,
+        trial.big_loss,
+        trial.faults,
+        trial.message_loss,
+        trial.noise,
+        trial.max_cycles,
+        trial.policy_params,
+    )
+
+
+def _check_labels(trial: Trial) -> None:
+    for column, _ in trial.labels:
+        if column in TRIAL_COLUMNS:
+            raise ScenarioError("labels", f"{column!r} is already a column of every row")
+
+
+def _noise(trial: Trial) -> dict[str, Any]:
+    detection = noise_model(trial.noise)
+    return {} if detection is None else {"detection": detection}
+
+
+def _row(trial: Trial, result: EpisodeResult) -> dict[str, Any]:
+    """The row of ``trial`` from its episode's result."""
+    params = dict(trial.policy_params)
     scenario = trial.scenario
     name = scenario.name if isinstance(scenario, Scenario) else str(scenario)
     row: dict[str, Any] = {"condition": trial.condition, **dict(trial.labels)}
@@ -206,6 +268,7 @@ def run_trials(
     progress: bool = True,
     *,
     ray_address: str | None = None,
+    batch_size: int = 64,
 ) -> list[dict[str, Any]]:
     """Run ``trials`` and return their rows in the same order.
 
@@ -218,6 +281,9 @@ def run_trials(
             is imported only here and initialised only when it is not yet).
         progress: Show a tqdm progress bar over the trials.
         ray_address: Address of a Ray cluster to join (``None``: start a local one).
+        batch_size: Trials of the same settings (all but seed and labels) run
+            as one batch of up to this many teams (:func:`run_trial_batch`);
+            1 runs every trial alone. The rows are the same either way.
 
     Returns:
         One row of :func:`run_trial` per trial, in the order of ``trials``.
@@ -226,21 +292,50 @@ def run_trials(
         ScenarioError: ``workers`` below 1, an unknown ``backend``, or a bad trial.
     """
     check_backend(workers, backend)
+    if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+        raise ScenarioError("batch_size", f"must be an integer of at least 1, got {batch_size!r}")
     for i, trial in enumerate(trials):
         if not isinstance(trial, Trial):
             raise ScenarioError(f"trials[{i}]", f"must be a Trial, got {type(trial).__name__}")
-    return map_rows(run_trial, list(trials), workers, backend, progress, ray_address=ray_address)
+    if batch_size == 1:
+        return map_rows(
+            run_trial, list(trials), workers, backend, progress, ray_address=ray_address
+        )
+    chunks = _batches(list(trials), batch_size, workers)
+    rows = map_rows(
+        run_trial_batch, [[trials[i] for i in c] for c in chunks], workers, backend,
+        progress, ray_address=ray_address, unit="batch",
+    )  # fmt: skip
+    ordered: list[dict[str, Any]] = [{} for _ in trials]
+    for chunk, chunk_rows in zip(chunks, rows, strict=True):
+        for i, row in zip(chunk, chunk_rows, strict=True):
+            ordered[i] = row
+    return ordered
+
+
+def _batches(trials: list[Trial], size: int, workers: int) -> list[list[int]]:
+    """Indices of ``trials`` grouped by settings, in chunks of at most ``size``.
+
+    Chunks are cut smaller when that gives every worker something to do.
+    """
+    groups: dict[tuple[Any, ...], list[int]] = {}
+    for i, trial in enumerate(trials):
+        groups.setdefault(_settings(trial), []).append(i)
+    if workers > 1 and len(groups) < workers:
+        size = min(size, max(1, math.ceil(len(trials) / workers)))
+    return [ids[k : k + size] for ids in groups.values() for k in range(0, len(ids), size)]
 
 
 def map_rows(
-    function: Callable[[Any], dict[str, Any]],
+    function: Callable[[Any], Any],
     items: Sequence[Any],
     workers: int = 1,
     backend: str = "local",
     progress: bool = True,
     *,
     ray_address: str | None = None,
-) -> list[dict[str, Any]]:
+    unit: str = "trial",
+) -> list[Any]:
     """``[function(item) for item in items]``, serially, in spawned processes or as Ray tasks.
 
     What :func:`run_trials` does for :func:`run_trial`, for any picklable,
@@ -255,20 +350,24 @@ def map_rows(
     if not items:
         return []
     if backend == "ray":
-        return _run_ray(function, items, workers, progress, ray_address)
+        return _run_ray(function, items, workers, progress, ray_address, unit)
     if workers == 1:
-        return list(_progress(map(function, items), len(items), progress))
+        return list(_progress(map(function, items), len(items), progress, unit))
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=min(workers, len(items)), mp_context=context) as pool:
-        return list(_progress(pool.map(function, items), len(items), progress))
+        return list(_progress(pool.map(function, items), len(items), progress, unit))
 
 
-def _progress(rows: Iterator[dict[str, Any]], total: int, show: bool) -> Iterator[dict[str, Any]]:
-    """``rows``, with a tqdm bar over ``total`` trials when ``show``."""
+def _progress(rows: Iterator[Any], total: int, show: bool, unit: str = "trial") -> Iterator[Any]:
+    """``rows``, with a tqdm bar over ``total`` items when ``show``."""
     if not show:
         return rows
-    bar: Iterator[dict[str, Any]] = _tqdm()(rows, total=total, desc="trials", unit="trial")
+    bar: Iterator[Any] = _tqdm()(rows, total=total, desc=_plural(unit), unit=unit)
     return bar
+
+
+def _plural(unit: str) -> str:
+    return f"{unit}es" if unit.endswith("h") else f"{unit}s"
 
 
 def _tqdm() -> Any:
@@ -277,12 +376,13 @@ def _tqdm() -> Any:
 
 
 def _run_ray(
-    function: Callable[[Any], dict[str, Any]],
+    function: Callable[[Any], Any],
     items: list[Any],
     workers: int,
     progress: bool,
     address: str | None,
-) -> list[dict[str, Any]]:
+    unit: str = "trial",
+) -> list[Any]:
     """Run ``function`` on ``items`` as Ray tasks and gather the rows in order."""
     ray: Any = importlib.import_module("ray")
     if not ray.is_initialized():
@@ -293,10 +393,10 @@ def _run_ray(
     remote = ray.remote(num_cpus=1)(function)
     refs = [remote.remote(item) for item in items]
     if progress:
-        with _tqdm()(total=len(refs), desc="trials", unit="trial") as bar:
+        with _tqdm()(total=len(refs), desc=_plural(unit), unit=unit) as bar:
             pending = list(refs)
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)
                 bar.update(len(done))
-    rows: list[dict[str, Any]] = ray.get(refs)
+    rows: list[Any] = ray.get(refs)
     return rows

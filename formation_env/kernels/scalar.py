@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
-__all__ = ["hypot", "wrap"]
+__all__ = ["hypot", "remainder", "wrap"]
 
 _SPLIT = 134217729.0  # 2**27 + 1: Veltkamp's splitting constant for float64
 _DBL_MIN = 2.2250738585072014e-308  # 2**-1022
@@ -99,3 +100,23 @@ def hypot(x: float, y: float) -> float:
 def wrap(angle: float) -> float:
     """:func:`formation_env.world.angles.wrap`: an angle in rad to (-pi, pi]."""
     return math.pi - (math.pi - angle) % _TWO_PI
+
+
+@njit(cache=True)
+def remainder(x: float, y: float) -> float:
+    """``math.remainder(x, y)`` for finite ``x`` and ``y != 0``, as CPython computes it.
+
+    IEEE 754 remainder: ``x - n y`` with ``n`` the integer nearest ``x / y``,
+    ties to even; ``fmod`` is exact, so every step here is.
+    """
+    ax = abs(x)
+    ay = abs(y)
+    m: float = np.fmod(ax, ay)
+    c = ay - m
+    if m < c:
+        r = m
+    elif m > c:
+        r = -c
+    else:  # halfway between two multiples of y: choose the even one
+        r = m - 2.0 * float(np.fmod(0.5 * (ax - m), ay))
+    return math.copysign(1.0, x) * r

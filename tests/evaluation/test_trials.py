@@ -133,3 +133,35 @@ def test_ray_matches_local(serial: list[dict[str, Any]]) -> None:
         ray.shutdown()
     assert _same(rows, serial)
     assert time.perf_counter() - start < 300
+
+
+def test_batched_rows_equal_the_rows_of_trials_run_alone() -> None:
+    from formation_env.evaluation.trials import run_trial_batch
+
+    trials = [
+        Trial(
+            "burst",
+            policy,
+            "aibo-diamond",
+            "turns",
+            seed=seed,
+            big_loss=4,
+            noise="blob-bursts",
+            message_loss=0.1,
+            max_cycles=250,
+            focus="Shayke",
+            all_robots=True,
+            labels=(("arm", policy),),
+        )
+        for policy in ("dynamic", "fixed", "dynamic")
+        for seed in (3, 0, 8)
+    ]
+    alone = run_trials(trials, progress=False, batch_size=1)
+    assert _same(run_trials(trials, progress=False, batch_size=4), alone)
+    assert _same(run_trials(trials, progress=False, batch_size=2, workers=2), alone)
+    assert _same(run_trial_batch(trials[:3]), alone[:3])
+    assert any(r["switches"] > 0 for r in alone)  # the protocol had work to do
+    with pytest.raises(ScenarioError, match=r"^trials: a batch must share"):
+        run_trial_batch(trials[2:4])
+    with pytest.raises(ScenarioError, match=r"^batch_size:"):
+        run_trials(trials, batch_size=0)

@@ -1,0 +1,261 @@
+"""Scripted episodes of many teams at once, scored as single episodes are.
+
+:func:`run_scripted_batch` runs one scripted policy on ``B`` teams of the same
+settings with different seeds in one :class:`~formation_env.core.TeamBatch`:
+the follower law, tracker and pan control for all teams in one call of the
+batched controller, the switching protocol per team (it works only when a
+loss or a message happens; idle teams cost nothing), and the scores
+accumulated on arrays. Team ``b``'s :class:`EpisodeResult` is exactly the one
+:func:`~formation_env.baselines.run.run_scripted` gives for its seed: the
+same floats, the same switch events.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from formation_env.baselines.batch_controller import BatchFormationController
+from formation_env.baselines.episode import (
+    EpisodeRecorder,
+    EpisodeResult,
+    _LeaderSums,
+    _Sums,
+)
+from formation_env.baselines.policy import split_params
+from formation_env.baselines.protocol import SwitchingProtocol
+from formation_env.core.observe import observations
+from formation_env.core.team import TeamView
+from formation_env.core.teams import TeamBatch
+from formation_env.envs import layout
+from formation_env.envs.options import resolve_options
+from formation_env.errors import ScenarioError
+from formation_env.kernels.measures import add_leader_measures
+from formation_env.world.config import ChannelConfig, Fault
+
+__all__ = ["BatchRecorder", "ScriptedTeams", "run_scripted_batch"]
+
+_INBOX = layout.obs_index("inbox")
+_FRAMES_LOST = layout.obs_index("frames_lost")
+_HAS_TARGET = layout.obs_index("has_target")
+
+
+class BatchRecorder:
+    """:class:`EpisodeRecorder`'s sums for ``B`` teams, as ``(B, N)`` arrays.
+
+    Every step adds, per team still running, the same floats in the same
+    order as the single recorder does, so :meth:`recorder` can hand back an
+    :class:`EpisodeRecorder` of team ``b`` whose metrics are bit for bit the
+    single episode's.
+    """
+
+    def __init__(self, core: TeamBatch) -> None:
+        b, n = core.num_teams, core.n
+        self.core = core
+        self.steps = np.zeros(b, dtype=np.int64)
+        self.connected = np.zeros(b, dtype=np.int64)
+        self.follow_steps = np.zeros((b, n), dtype=np.int64)
+        self.position = np.zeros((b, n))
+        self.distance = np.zeros((b, n))
+        self.angle = np.zeros((b, n))
+        self.in_distance = np.zeros((b, n), dtype=np.int64)
+        self.in_angle = np.zeros((b, n), dtype=np.int64)
+        self.in_both = np.zeros((b, n), dtype=np.int64)
+        self.leader_sums = np.zeros((b, n, 6))
+        self.little = np.zeros((b, n), dtype=np.int64)
+        self.big = np.zeros((b, n), dtype=np.int64)
+        self._formation = np.ascontiguousarray(core.start)
+
+    def record(self, running: np.ndarray) -> None:
+        """Add this step of the teams where ``running`` (``(B,)`` bool) is set."""
+        core = self.core
+        m = core.metrics
+        self.steps += running
+        self.connected += running & m.connected
+        add_leader_measures(
+            np.ascontiguousarray(m.leader_offset_m),
+            self._formation,
+            core.graphs.leader,
+            running,
+            self.leader_sums,
+        )
+        on = running[:, None] & core.graphs.follows
+        self.follow_steps += on
+        self.position += np.where(on, m.position_error_m, 0.0)
+        self.distance += np.where(on, m.distance_error_m, 0.0)
+        self.angle += np.where(on, np.degrees(m.angle_error_rad), 0.0)
+        self.in_distance += on & m.in_distance
+        self.in_angle += on & m.in_angle
+        self.in_both += on & m.in_distance & m.in_angle
+        self.little = np.where(running[:, None], core.little_losses, self.little)
+        self.big = np.where(running[:, None], core.big_losses, self.big)
+
+    def recorder(self, team: int) -> EpisodeRecorder:
+        """Team ``team``'s sums as an :class:`EpisodeRecorder` (for its metrics)."""
+        names = self.core.names
+        formation = {
+            n: (float(x), float(y)) for n, (x, y) in zip(names, self._formation, strict=True)
+        }
+        rec = EpisodeRecorder(self.core.options.dt, formation)
+        rec.steps = int(self.steps[team])
+        rec.connected_steps = int(self.connected[team])
+        b = team
+        for i, name in enumerate(names):
+            rec._robots[name] = _Sums(
+                int(self.follow_steps[b, i]),
+                float(self.position[b, i]),
+                float(self.distance[b, i]),
+                float(self.angle[b, i]),
+                int(self.in_distance[b, i]),
+                int(self.in_angle[b, i]),
+                int(self.in_both[b, i]),
+            )
+            s = self.leader_sums[b, i]
+            if s[0] > 0:
+                rec._leader[name] = _LeaderSums(int(s[0]), *(float(v) for v in s[1:]))
+        rec._last = {
+            name: {"little_losses": int(self.little[b, i]), "big_losses": int(self.big[b, i])}
+            for i, name in enumerate(names)
+        }
+        return rec
+
+
+def run_scripted_batch(
+    policy: str,
+    scenario: Any,
+    course: Any,
+    seeds: Sequence[int],
+    *,
+    faults: Sequence[Fault | str] = (),
+    message_loss: float = 0.0,
+    latency: int = 1,
+    big_loss: int | None = None,
+    max_cycles: int = 1500,
+    policy_params: dict[str, Any] | None = None,
+    **env_options: Any,
+) -> list[EpisodeResult]:
+    """One episode of the scripted ``policy`` per seed, all teams stepped together.
+
+    The arguments are those of :func:`~formation_env.baselines.run.run_scripted`
+    (without ``video``), with one seed per team. Returns one
+    :class:`EpisodeResult` per seed, in order, each equal to ``run_scripted``'s.
+
+    Raises:
+        ScenarioError: A bad setting, named; ``seeds`` empty.
+    """
+    if not seeds:
+        raise ScenarioError("seeds", "expected at least one seed")
+    options = dict(env_options)
+    if big_loss is not None:
+        options["big_loss"] = big_loss
+    options["faults"] = tuple(f if isinstance(f, Fault) else Fault.from_spec(f) for f in faults)
+    options["channel"] = ChannelConfig(latency=latency, loss=message_loss)
+    resolved = resolve_options(scenario, course, None, max_cycles, options)
+    core = TeamBatch(resolved, len(seeds))
+    core.reset(list(seeds))
+    teams = ScriptedTeams(core, policy, policy_params or {})
+    recorder = BatchRecorder(core)
+    running = np.ones(core.num_teams, dtype=np.bool_)
+    finished = np.zeros(core.num_teams, dtype=np.bool_)
+    while running.any():
+        teams.step(running)
+        recorder.record(running)
+        done = core.finished & running
+        finished |= done
+        running &= ~(done | core.truncated)
+    protocols, views = teams.protocols, teams.views
+    results = []
+    for t, view in enumerate(views):
+        stats = protocols[t].stats if protocols is not None else None
+        rec = recorder.recorder(t)
+        results.append(
+            EpisodeResult(
+                metrics=rec.metrics(stats),
+                per_robot=rec.per_robot(),
+                finished=bool(finished[t]),
+                steps=rec.steps,
+                seed=seeds[t],
+                events=tuple(getattr(stats, "events", ())),
+                final_assignment=dict(view.assignment),
+                leader=view.leader,
+            )
+        )
+    return results
+
+
+class ScriptedTeams:
+    """The scripted policy driving every team of a started batch.
+
+    Args:
+        core: The batch (reset before use).
+        policy: A name of :data:`~formation_env.baselines.policy.POLICIES`.
+        params: Controller gains and protocol settings by name.
+
+    Attributes:
+        views: Each team through the one-team API (what its protocol sees).
+        controller: The batched follower controller.
+        protocols: Each team's switching protocol (``None`` for ``fixed``).
+
+    Raises:
+        ScenarioError: An unknown policy or parameter, or a bad value.
+    """
+
+    def __init__(self, core: TeamBatch, policy: str, params: Mapping[str, Any]) -> None:
+        gains, config = split_params(policy, params)
+        options = core.options
+        self.core = core
+        self.views = [TeamView(core, t) for t in range(core.num_teams)]
+        self.controller = BatchFormationController(
+            list(core.names), options.dt, options.dynamics, core.num_teams, **gains
+        )
+        self.protocols: list[SwitchingProtocol] | None = (
+            None
+            if policy == "fixed"
+            else [SwitchingProtocol(view, variant=policy, **config) for view in self.views]
+        )
+        self._names = list(core.names)
+        self._halted = np.zeros((core.num_teams, core.n), dtype=np.bool_)
+
+    def restart(self, teams: Sequence[int]) -> None:
+        """Forget ``teams``' estimates and protocol state (call after resetting them)."""
+        self.controller.reset(teams)
+        if self.protocols is not None:
+            for t in teams:
+                self.protocols[t].reset()
+
+    def step(self, running: npt.NDArray[np.bool_]) -> None:
+        """One step of every team in ``running``; the others stand still, untouched."""
+        core = self.core
+        obs = observations(core)
+        halted = self._halted
+        if self.protocols is not None:
+            halted[:] = False
+            _step_protocols(self.protocols, obs, running, halted, self._names, core)
+        live = np.repeat(running[:, None], core.n, axis=1)
+        actions = self.controller.act(obs, halted, live)
+        core.advance(actions.astype(np.float64))
+
+
+def _step_protocols(
+    protocols: list[SwitchingProtocol],
+    obs: np.ndarray,
+    running: np.ndarray,
+    halted: np.ndarray,
+    names: list[str],
+    core: TeamBatch,
+) -> None:
+    """Run every running team's protocol; idle ones only count the step."""
+    big = np.array([p.big_loss for p in protocols])
+    lost = (obs[..., _FRAMES_LOST] > big[:, None]) & (obs[..., _HAS_TARGET] > 0.5)
+    busy = np.asarray((obs[..., _INBOX] > 0).any(axis=1) | lost.any(axis=1))
+    for t in np.flatnonzero(running).tolist():
+        protocol = protocols[t]
+        if not busy[t] and not protocol.active:
+            protocol.idle_step(bool(core.graphs.cyclic[t]))
+            continue
+        waiting = protocol.step({name: obs[t, i] for i, name in enumerate(names)})
+        for name in waiting:
+            halted[t, names.index(name)] = True
