@@ -26,8 +26,15 @@ timed. Cases:
   observations and infos.
 - ``pistonball_v6`` (PettingZoo butterfly, pymunk and pygame; 20 pistons by
   default; its observations are rendered images).
-- ``mpe2 simple_formation_v1`` (numpy point-mass physics) with ``N`` = 4, 9
+- ``mpe2 simple_formation`` (numpy point-mass physics) with ``N`` = 4, 9
   and 50 agents, continuous actions, ``max_cycles`` far beyond the run.
+  mpe2 1.2 renamed ``simple_formation_v1`` to ``simple_formation_v2`` (only
+  the episode end on success changed, and ``terminate_on_success`` is off
+  here, so the step is the same); the bench takes ``v2`` where it exists and
+  ``v1`` otherwise, and names the one it ran in the row.
+
+A comparison env that cannot be imported is not dropped: its row says why
+(``not installed: ...``), and one that fails to build says ``failed: ...``.
 
 Episode ends: when an env reports the episode over (no agents left), the
 clock is stopped, the env is reset, and the clock restarts. Resets are
@@ -239,25 +246,52 @@ def _pistonball() -> tuple[Runner, int]:
     return _episode_runner(env, _pool(env, 0))
 
 
-def _mpe(n: int) -> tuple[Runner, int]:
-    from mpe2 import simple_formation_v1
+MPE_MODULES = ("mpe2.simple_formation_v2", "mpe2.simple_formation_v1")
+"""mpe2's simple_formation, newest first: mpe2 1.2 has v2 only, older releases v1."""
 
-    env = simple_formation_v1.parallel_env(N=n, max_cycles=NEVER, continuous_actions=True)
+
+def _mpe_module() -> str:
+    """The simple_formation module this mpe2 has (the newest), else the newest name."""
+    for module in MPE_MODULES:
+        if not _installed(module):
+            return module
+    return MPE_MODULES[0]
+
+
+def _mpe(module: str, n: int) -> tuple[Runner, int]:
+    import importlib
+
+    simple_formation = importlib.import_module(module)
+    env = simple_formation.parallel_env(N=n, max_cycles=NEVER, continuous_actions=True)
     env.reset(seed=0)
     return _episode_runner(env, _pool(env, 0))
 
 
 def _installed(*modules: str) -> str:
-    """Empty when every module imports, else what is missing."""
+    """Empty when every module can be found, else ``not installed: <the first missing>``.
+
+    Finding ``a.b`` imports ``a``, which may itself fail on a missing dependency:
+    that counts as missing too, with the error's message.
+    """
     import importlib.util
 
     for module in modules:
         try:
             if importlib.util.find_spec(module) is None:
-                return module
-        except ModuleNotFoundError:
-            return module
+                return f"not installed: {module}"
+        except ImportError as error:  # ModuleNotFoundError of a parent, or its own imports
+            return f"not installed: {module} ({_import_message(error)})"
+        except ValueError:  # a module in sys.modules without __spec__
+            continue
     return ""
+
+
+def _import_message(error: ImportError) -> str:
+    """The error's message, without the path to the file it names."""
+    message = str(error)
+    if error.path:
+        message = message.replace(f" ({error.path})", "")
+    return message
 
 
 def cases() -> list[Case]:
@@ -272,10 +306,17 @@ def cases() -> list[Case]:
     missing = _installed("pettingzoo.butterfly", "pygame", "pymunk")
     # 20 pistons by default; measure() takes N from the env once built.
     result.append(Case("pistonball_v6", 20, _pistonball, "other", missing))
-    missing = _installed("mpe2")
+    module = _mpe_module()
+    missing = _installed(module)
     for n in MPE_SIZES:
         result.append(
-            Case("mpe2 simple_formation_v1", n, lambda n=n: _mpe(n), "other", missing),
+            Case(
+                module.replace(".", " "),
+                n,
+                lambda m=module, n=n: _mpe(m, n),
+                "other",
+                missing,
+            ),
         )
     return result
 
@@ -314,7 +355,10 @@ def measure(all_cases: list[Case], rounds: int, budget: float, steps: int | None
                 warnings.simplefilter("ignore")
                 case.run, case.n = case.build()
         except ImportError as error:
-            case.missing = f"{error.name or error}"
+            case.missing = f"not installed: {_import_message(error)}"
+            continue
+        except Exception as error:  # a peer that breaks must not take the table down
+            case.missing = f"failed: {type(error).__name__}: {error}"
             continue
         # Warm-up, then calibrate: about ``budget`` seconds of stepping per round.
         case.run(5)
@@ -327,6 +371,8 @@ def measure(all_cases: list[Case], rounds: int, budget: float, steps: int | None
         per_step = max(elapsed / probe, 1e-9)
         case.steps = steps if steps is not None else max(5, round(budget / per_step))
     live = [c for c in live if not c.missing]
+    if not live:
+        return
     for r in range(rounds):
         order = live[r % len(live) :] + live[: r % len(live)]
         for case in order:
@@ -350,7 +396,7 @@ def report(all_cases: list[Case]) -> str:
     lines = [header, "-" * len(header)]
     for c in all_cases:
         if not c.rates:
-            lines.append(f"{c.name:<34} {c.n:>3} {'':>11} {'':>6} {'not installed':>14}")
+            lines.append(f"{c.name:<34} {c.n:>3}  {c.missing or 'not measured'}")
             continue
         rate = median[id(c)]
         spread = (max(c.rates) - min(c.rates)) / rate
