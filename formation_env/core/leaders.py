@@ -55,12 +55,15 @@ class LeaderPaths:
         drive: npt.NDArray[np.bool_],
         positions: FloatArray,
         headings: FloatArray,
+        leader: npt.NDArray[np.int64],
         forward: FloatArray,
         turn: FloatArray,
     ) -> None:
-        """Write the commands of the teams in ``drive`` into ``forward``, ``turn`` (``(B,)``).
+        """Write the leaders' commands into ``forward``, ``turn`` (``(B, N)``, m/s, rad/s).
 
-        ``positions`` ``(B, 2)`` and ``headings`` ``(B,)`` are the leaders'.
+        The leader of team ``b`` is robot ``leader[b]``, at ``positions[b]``
+        (``(B, N, 2)``) facing ``headings[b]`` (``(B, N)``); teams without
+        ``drive`` (paused) get zeros and keep their progress.
         """
         c = self.course
         pursue(
@@ -71,9 +74,9 @@ class LeaderPaths:
             self._segment,
             self._done,
             drive,
-            np.ascontiguousarray(positions[:, 0]),
-            np.ascontiguousarray(positions[:, 1]),
-            np.ascontiguousarray(headings),
+            positions,
+            headings,
+            leader,
             self._lookahead,
             self._max_turn,
             self._slow,

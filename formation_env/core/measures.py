@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from formation_env.world.angles import wrap_angle
+from formation_env.kernels.metrics import formation_errors
 
 if TYPE_CHECKING:
     from formation_env.core.graphs import TeamGraphs
@@ -89,6 +89,9 @@ def team_metrics(
 ) -> TeamMetrics:
     """Errors of every follower of every team against its current edge.
 
+    Computed robot by robot in one compiled loop
+    (:func:`formation_env.kernels.metrics.formation_errors`).
+
     Args:
         positions: ``(B, N, 2)`` robot positions, m.
         headings: ``(B, N)`` headings, rad.
@@ -97,35 +100,28 @@ def team_metrics(
         options: Tolerances (``distance_tolerance`` m, ``angle_tolerance``
             rad) and ``big_loss`` (frames).
     """
-    b = positions.shape[0]
-    rows = np.arange(b)
-    lead = graphs.leader
-    lead_heading = headings[rows, lead]
-    target = np.take_along_axis(positions, graphs.target_or_self[:, :, None], axis=1)
-    rel = target - positions
-    distance = np.hypot(rel[..., 0], rel[..., 1])
-    bearing = np.arctan2(rel[..., 1], rel[..., 0]) - lead_heading[:, None]
-    c, s = np.cos(lead_heading), np.sin(lead_heading)
-    rotation = np.empty((b, 2, 2))
-    rotation[:, 0, 0] = c
-    rotation[:, 0, 1] = s
-    rotation[:, 1, 0] = -s
-    rotation[:, 1, 1] = c
-    miss = positions - (target - graphs.offsets @ rotation)
-    position_error = np.hypot(miss[..., 0], miss[..., 1])
-    distance_error = np.abs(distance - graphs.desired[..., 0])
-    angle_error = np.abs(wrap_angle(bearing - graphs.desired[..., 1]))
+    values = np.empty((*graphs.follows.shape, 5))
+    formation_errors(
+        np.ascontiguousarray(positions),
+        np.ascontiguousarray(headings),
+        graphs.leader,
+        graphs.target_or_self,
+        graphs.follows,
+        graphs.offsets,
+        graphs.desired,
+        values,
+    )
     follows = graphs.follows
-    position_error[~follows] = distance_error[~follows] = angle_error[~follows] = 0.0
-    relative = positions - positions[rows, lead][:, None, :]
+    distance_error = values[..., 1]
+    angle_error = values[..., 2]
     in_loss = (frames_lost > options.big_loss) & follows
     return TeamMetrics(
-        position_error_m=position_error,
+        position_error_m=values[..., 0],
         distance_error_m=distance_error,
         angle_error_rad=angle_error,
         in_distance=distance_error <= options.distance_tolerance,
         in_angle=angle_error <= options.angle_tolerance,
-        leader_offset_m=relative @ np.swapaxes(rotation, 1, 2),
+        leader_offset_m=values[..., 3:5],
         connected=graphs.legal & ~in_loss.any(axis=1),
         legal=graphs.legal.copy(),
     )

@@ -13,32 +13,50 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.envs import layout
+from formation_env.kernels.steps import fill_observations
 
 if TYPE_CHECKING:
     from formation_env.core.teams import TeamBatch
 
 __all__ = ["observations", "states"]
 
-_OBS = {f.name: i for i, f in enumerate(layout.OBSERVATION)}
+_COLUMNS = np.array(
+    [
+        layout.obs_index(name)
+        for name in (
+            "detected",
+            "separation",
+            "bearing",
+            "pan",
+            "frames_lost",
+            "speed",
+            "turn_rate",
+            "inbox",
+            "last_separation",
+            "last_bearing",
+        )
+    ],
+    dtype=np.int64,
+)
 
 
 def observations(batch: TeamBatch) -> npt.NDArray[np.float32]:
     """``(B, N, 18)`` float32: every agent's observation of this step."""
-    r = batch.readings
-    seen = r.detected
-    obs = batch.graphs.static_obs.copy()
-    obs[..., _OBS["detected"]] = seen
-    obs[..., _OBS["separation"]] = np.where(seen, r.distance, 0.0)
-    obs[..., _OBS["bearing"]] = np.where(seen, r.bearing, 0.0)
-    obs[..., _OBS["pan"]] = batch.pans
-    obs[..., _OBS["frames_lost"]] = batch.frames_lost
-    obs[..., _OBS["speed"]] = batch.world.speeds
-    obs[..., _OBS["turn_rate"]] = batch.world.turn_rates
-    obs[..., _OBS["inbox"]] = batch.inbox_counts()
-    last = batch.last_reading
-    obs[..., _OBS["last_separation"]] = last[..., 0]
-    obs[..., _OBS["last_bearing"]] = last[..., 1]
-    return obs.astype(np.float32)
+    out = np.empty(batch.graphs.static_obs.shape, dtype=np.float32)
+    fill_observations(
+        batch.graphs.static_obs,
+        batch._flags,
+        batch._values,
+        batch._pans,
+        batch._frames_lost,
+        batch.world._speeds,
+        batch.world._turns,
+        batch.inbox_counts(),
+        batch._last,
+        _COLUMNS,
+        out,
+    )
+    return out
 
 
 def states(batch: TeamBatch) -> npt.NDArray[np.float32]:

@@ -34,18 +34,15 @@ from formation_env.core.leaders import LeaderPaths
 from formation_env.core.measures import TeamMetrics, team_metrics
 from formation_env.envs.options import EnvOptions
 from formation_env.errors import ScenarioError
+from formation_env.kernels.drive import move_pans
+from formation_env.kernels.sensing import sense_all
+from formation_env.kernels.steps import count_losses
 from formation_env.world.batch_physics import BatchWorld
 from formation_env.world.channel import BroadcastChannel
 from formation_env.world.courses import PathFollower, arena_for
 from formation_env.world.faults import FaultState
 from formation_env.world.physics import World
-from formation_env.world.sensing import (
-    Readings,
-    SensingFrame,
-    clip_pan,
-    marker_visibility,
-    sense_teams,
-)
+from formation_env.world.sensing import Readings, marker_visibility
 
 __all__ = ["TeamBatch", "TeamRandom"]
 
@@ -111,7 +108,18 @@ class TeamBatch:
         lead = self.graphs.initial.leader
         self.arena = arena_for(options.course, self.start - self.start[lead])
         self.has_faults = bool(options.faults) or options.random_faults is not None
-        self._bursty = options.detection.miss_correlation > 0.0
+        model = options.detection
+        self._model = np.array(
+            [
+                model.knee,
+                model.falloff,
+                model.base_probability,
+                model.miss_correlation,
+                model.distance_noise,
+                model.bearing_noise,
+                1.0 if model.miss_correlation > 0.0 else 0.0,
+            ]
+        )
         self._random: list[TeamRandom | None] = [None] * b
         self._episode_seeded = np.zeros(b, dtype=np.bool_)
         self._built = False
@@ -217,6 +225,9 @@ class TeamBatch:
         self._steps = np.zeros(b, dtype=np.int64)
         self._paused = np.zeros(b, dtype=np.bool_)
         self._working = np.ones((b, n), dtype=np.bool_)
+        self._free = np.zeros((0, 0))  # no head is stuck (move_pans' "none")
+        self._flags = np.zeros((b, n, 6), dtype=np.bool_)  # the last readings, as sensed
+        self._values = np.full((b, n, 5), np.nan)
 
     # ------------------------------------------------------------------ step
     def advance(self, commands: FloatArray) -> Readings:
@@ -240,18 +251,24 @@ class TeamBatch:
         turn = commands[:, :, 1] * self.max_turn
         if not opts.leader_agent:
             self._drive_leaders(forward, turn)
-        stuck = None
+        stuck = self._free
         if self.has_faults:
             sensors = self.graphs.sensors
             stuck = np.stack([f.stuck_pan(sensors[t]) for t, f in enumerate(self.faults)])
-        self._pans = clip_pan(
+        # What clip_pan does (the one home of the rule), without its argument checks.
+        pans = np.empty_like(self._pans)
+        limits = self.graphs.limits
+        move_pans(
             self._pans,
-            commands[:, :, 2] * self.max_pan_rate,
-            opts.dt,
-            self.graphs.limits,
+            np.ascontiguousarray(commands[:, :, 2] * self.max_pan_rate),
             self.max_pan_rate,
+            opts.dt,
+            limits.pan_min,
+            limits.pan_max,
             stuck,
+            pans,
         )
+        self._pans = pans
         self.world.advance(forward, turn)
         self._steps += 1
         self._sense()
@@ -259,19 +276,14 @@ class TeamBatch:
 
     def _drive_leaders(self, forward: FloatArray, turn: FloatArray) -> None:
         """The leaders' commands: the path follower's, or standing still while paused."""
-        rows = np.arange(self.num_teams)
-        lead = self.graphs.leader
-        lead_forward = np.zeros(self.num_teams)
-        lead_turn = np.zeros(self.num_teams)
         self.leaders.command(
             ~self._paused,
-            self.world._positions[rows, lead],
-            self.world.headings[rows, lead],
-            lead_forward,
-            lead_turn,
+            self.world._positions,
+            self.world.headings,
+            self.graphs.leader,
+            forward,
+            turn,
         )
-        forward[rows, lead] = lead_forward
-        turn[rows, lead] = lead_turn
 
     def _sense(self, rows: npt.NDArray[np.intp] | None = None) -> None:
         """Sense every team, or only the teams ``rows`` (just reset: the others keep theirs).
@@ -280,71 +292,77 @@ class TeamBatch:
         readings count towards their losses, as every step's do.
         """
         g = self.graphs
-        everyone = rows is None or len(rows) == self.num_teams
-        pick: npt.NDArray[np.intp] | slice = slice(None) if everyone or rows is None else rows
-        targets = g.targets[pick]
-        previous = None
-        if self._bursty:
-            safe = np.maximum(targets, 0)
-            detector = self._detector[pick]
-            previous = np.take_along_axis(detector, safe[:, :, None], axis=2)[:, :, 0]
-            previous = previous | (targets < 0)
+        b, n = self.num_teams, self.n
+        sensed = np.ones(b, dtype=np.bool_)
+        teams: Sequence[int] = range(b)
+        if rows is not None and len(rows) < b:
+            sensed[:] = False
+            sensed[rows] = True
+            teams = [int(t) for t in rows]
+        draws = np.empty((b, n))
+        noise = np.empty((b, 2 * n))
+        for t in teams:
+            random = self._random[t]
+            assert random is not None
+            random.sense.random(out=draws[t])
+            random.sense.standard_normal(out=noise[t])
         if self.has_faults:
             self._working = np.stack([f.working(g.sensors[t]) for t, f in enumerate(self.faults)])
-        teams = range(self.num_teams) if isinstance(pick, slice) else pick.tolist()
-        frame = SensingFrame(
-            self.world._positions[pick],
-            self.world.headings[pick],
-            self._pans[pick],
-            targets,
-            self._working[pick],
-            previous,
-        )
-        readings = sense_teams(
-            frame,
-            g.limits if isinstance(pick, slice) else g.limits.rows(pick),
+        flags = np.empty((b, n, 6), dtype=np.bool_)
+        values = np.empty((b, n, 5))
+        if not sensed.all():  # the others keep this step's readings
+            flags[:] = self._flags
+            values[:] = self._values
+        limits = g.limits
+        sense_all(
+            self.world._positions,
+            self.world.headings,
+            self._pans,
+            g.targets,
+            self._working,
+            limits.fov_min,
+            limits.fov_max,
+            limits.range_min,
+            limits.range_max,
             self.radii,
             self.visibility,
             self.segments,
-            self.options.detection,
-            [self._random[t].sense for t in teams],  # type: ignore[union-attr]
+            self._model,
+            self._detector,
+            sensed,
+            draws,
+            noise,
+            flags,
+            values,
         )
-        if self._bursty:
-            tt, ii = np.nonzero(targets >= 0)
-            rows_of = np.arange(self.num_teams)[pick]
-            self._detector[rows_of[tt], ii, targets[tt, ii]] = readings.detector[tt, ii]
-        if not isinstance(pick, slice):
-            merged = {}
-            for name in Readings.__dataclass_fields__:
-                value = getattr(self.readings, name).copy()
-                value[pick] = getattr(readings, name)
-                merged[name] = value
-            readings = Readings(**merged)
-        self._count_losses(readings, None if isinstance(pick, slice) else pick)
-        self.readings = readings
-        self._metrics: TeamMetrics | None = None
-
-    def _count_losses(self, readings: Readings, rows: npt.NDArray[np.intp] | None) -> None:
-        seen = readings.detected
-        following = self.graphs.targets >= 0
-        lost = np.where(seen | ~following, 0, self._frames_lost + 1)
         opts = self.options
-        little = (lost == opts.little_loss + 1) & following
-        big = (lost == opts.big_loss + 1) & following
-        if rows is None:
-            self._frames_lost = lost
-            self._little += little
-            self._big += big
-            self._last[seen, 0] = readings.distance[seen]
-            self._last[seen, 1] = readings.bearing[seen]
-        else:
-            self._frames_lost[rows] = lost[rows]
-            self._little[rows] += little[rows]
-            self._big[rows] += big[rows]
-            mask = np.zeros_like(seen)
-            mask[rows] = seen[rows]
-            self._last[mask, 0] = readings.distance[mask]
-            self._last[mask, 1] = readings.bearing[mask]
+        count_losses(
+            flags,
+            values,
+            g.targets,
+            sensed,
+            self._frames_lost,
+            self._little,
+            self._big,
+            self._last,
+            opts.little_loss,
+            opts.big_loss,
+        )
+        self._flags, self._values = flags, values
+        self.readings = Readings(
+            in_range=flags[:, :, 0],
+            in_view=flags[:, :, 1],
+            line_of_sight=flags[:, :, 2],
+            visible=flags[:, :, 3],
+            detected=flags[:, :, 4],
+            detector=flags[:, :, 5],
+            probability=values[:, :, 0],
+            distance=values[:, :, 1],
+            bearing=values[:, :, 2],
+            true_distance=values[:, :, 3],
+            true_bearing=values[:, :, 4],
+        )
+        self._metrics: TeamMetrics | None = None
 
     # ------------------------------------------------------------ team edits
     def set_target(self, team: int, v: int, u: int, sensor: str | int | None = None) -> None:

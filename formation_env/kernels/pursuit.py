@@ -73,9 +73,9 @@ def pursue(
     segment: npt.NDArray[np.int64],
     done: npt.NDArray[np.bool_],
     drive: npt.NDArray[np.bool_],
-    x: npt.NDArray[np.float64],
-    y: npt.NDArray[np.float64],
-    heading: npt.NDArray[np.float64],
+    pos: npt.NDArray[np.float64],
+    headings: npt.NDArray[np.float64],
+    leader: npt.NDArray[np.int64],
     lookahead: float,
     max_turn_rate: float,
     slow_distance: float,
@@ -84,23 +84,28 @@ def pursue(
     forward: npt.NDArray[np.float64],
     turn: npt.NDArray[np.float64],
 ) -> None:
-    """Steer every team ``b`` with ``drive[b]`` from ``(x[b], y[b])`` facing ``heading[b]``.
+    """Steer the leader ``leader[b]`` of every team ``b`` with ``drive[b]``.
 
-    Writes ``forward[b]`` (m/s) and ``turn[b]`` (rad/s) and updates the
-    state arrays ``s``, ``segment``, ``done`` in place; teams without
-    ``drive`` are left alone. ``points``: ``(B, M, 2)``; ``cum``: ``(B, M)``.
+    Reads its position in ``pos`` (``(B, N, 2)``) and heading in ``headings``
+    (``(B, N)``), writes its ``forward[b, leader[b]]`` (m/s) and
+    ``turn[b, leader[b]]`` (rad/s), and updates the state arrays ``s``,
+    ``segment``, ``done`` in place. Teams without ``drive`` get zeros.
+    ``points``: ``(B, M, 2)``; ``cum``: ``(B, M)``.
     """
     m = points.shape[1]
-    for b in range(x.shape[0]):
+    for b in range(pos.shape[0]):
+        lead = leader[b]
         if not drive[b]:
+            forward[b, lead] = 0.0
+            turn[b, lead] = 0.0
             continue
-        px, py = x[b], y[b]
+        px, py = pos[b, lead, 0], pos[b, lead, 1]
         ex, ey = points[b, m - 1, 0], points[b, m - 1, 1]
         if done[b] or hypot(px - ex, py - ey) <= tolerance:
             done[b] = True
             s[b] = length[b]
-            forward[b] = 0.0
-            turn[b] = 0.0
+            forward[b, lead] = 0.0
+            turn[b, lead] = 0.0
             continue
         # Advance the progress to the nearest point on the segments just ahead.
         limit = s[b] + 2.0 * lookahead + 0.5
@@ -122,7 +127,7 @@ def pursue(
             t = 0.0 if seg == 0.0 else (ahead - cum[b, k]) / seg
             tx, ty = ax + t * (bx - ax), ay + t * (by - ay)
         distance = hypot(tx - px, ty - py)
-        alpha = wrap(math.atan2(ty - py, tx - px) - heading[b])
+        alpha = wrap(math.atan2(ty - py, tx - px) - headings[b, lead])
         w = speed * 2.0 * math.sin(alpha) / _max(distance, 1e-9)
         if abs(alpha) > _HALF_PI:  # facing away: turn on the spot, full rate
             w = math.copysign(max_turn_rate, alpha)
@@ -130,5 +135,5 @@ def pursue(
         remaining = _max(length[b] - s[b], hypot(px - ex, py - ey))
         slow = _min(1.0, _max(0.2, remaining / slow_distance))
         facing = _min(1.0, _max(0.0, math.cos(alpha) / _QUARTER))
-        forward[b] = speed * slow * facing
-        turn[b] = w
+        forward[b, lead] = speed * slow * facing
+        turn[b, lead] = w

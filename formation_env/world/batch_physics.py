@@ -28,8 +28,9 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.errors import ScenarioError
+from formation_env.kernels.drive import drive_rows, limit
 from formation_env.world.angles import wrap_angle
-from formation_env.world.physics import World, limit_commands
+from formation_env.world.physics import World
 
 __all__ = ["BatchWorld"]
 
@@ -45,8 +46,7 @@ class BatchWorld:
             them over: read their state here, not from them.
 
     Raises:
-        ScenarioError: The worlds differ in robots, ``dt`` or substeps, or
-            pymunk has no batch API (field ``worlds``).
+        ScenarioError: The worlds differ in robots, ``dt`` or substeps (field ``worlds``).
     """
 
     def __init__(self, worlds: Sequence[World]) -> None:
@@ -61,8 +61,6 @@ class BatchWorld:
                 or not np.array_equal(w._radii, first._radii)
             ):
                 raise ScenarioError("worlds", "every world must have the same robots, dt, substeps")
-            if w._batch is None:  # pragma: no cover - pymunk without the batch layout API
-                raise ScenarioError("worlds", "the batch world needs pymunk's batch API")
         self._worlds = list(worlds)
         self._n = first.n
         self._dt = first.dt
@@ -84,7 +82,7 @@ class BatchWorld:
         from pymunk._chipmunk import ffi, lib
 
         first = self._worlds[0]
-        b, n, rows = len(self._worlds), self._n, first._rows
+        b, rows = len(self._worlds), first._rows
         set_stride = first._set_buf.shape[1]
         get_layout = first._batch.get_body_layout(first._get_fields)
         get_stride = get_layout.float_stride
@@ -93,11 +91,8 @@ class BatchWorld:
         self._get_rows = self._get_flat[:, : rows * get_stride].reshape(b, rows, get_stride)
         self._set_flat = np.zeros((b, rows * set_stride))
         set_rows = self._set_flat.reshape(b, rows, set_stride)
-        v, w = first._set_fields_index
-        self._set_robot_v = set_rows[:, :n, v : v + 2]
-        self._set_robot_w = set_rows[:, :n, w]
-        self._set_drive_vx = set_rows[:, n : 2 * n, v]
-        self._set_drive_vy = set_rows[:, n : 2 * n, v + 1]
+        self._set_rows = set_rows
+        self._sv, self._sw = first._set_fields_index
         self._pa, self._pp, self._pv = first._get_angle, first._get_pos, first._get_v
         batch = first._batch
         self._lib, self._batch = lib, batch
@@ -157,7 +152,6 @@ class BatchWorld:
     def _read(self) -> None:
         self._fetch()
         robots = self._get_rows[:, : self._n]
-        self._after = robots.copy()
         self._positions = robots[:, :, self._pp : self._pp + 2].copy()
         self._angles = robots[:, :, self._pa].copy()
         self._headings: FloatArray | None = None
@@ -171,21 +165,17 @@ class BatchWorld:
 
         The same limits as :meth:`World.step`, robot by robot.
         """
-        f, w = limit_commands(forward, turn, self._speeds, self._turns, self)
+        f = np.array(forward, dtype=np.float64, order="C")
+        w = np.array(turn, dtype=np.float64, order="C")
+        limit(f, w, self._speeds, self._turns, self._dv, self._dw, self._max_speed, self._max_turn)
         self._speeds, self._turns = f, w
-        lead = w * (1.5 * self._h)
-        self._set_robot_w[...] = w
         lib, set_fn, h = self._lib, self._set_fn, self._h
-        pv, pa = self._pv, self._pa
-        data = self._after
+        lead = 1.5 * h
+        got = self._get_rows
         for k in range(self._substeps):
             if k:
                 self._fetch()
-                data = self._get_rows[:, : self._n]
-            self._set_robot_v[...] = data[:, :, pv : pv + 2]
-            aim = data[:, :, pa] + lead
-            np.multiply(f, np.cos(aim), out=self._set_drive_vx)
-            np.multiply(f, np.sin(aim), out=self._set_drive_vy)
+            drive_rows(got, self._set_rows, f, w, lead, self._pa, self._pv, self._sv, self._sw)
             for space, _, _, set_data, set_arr in self._calls:
                 set_arr.num = 0
                 lib.cpSpaceEachBody(space, set_fn, set_data)

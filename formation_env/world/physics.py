@@ -29,19 +29,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import pymunk
+import pymunk.batch as batch_io  # pymunk >= 7.4 (the pin in pyproject.toml)
 
 from formation_env.errors import ScenarioError
+from formation_env.kernels.drive import drive_rows, limit
 from formation_env.world.angles import wrap_angle
 from formation_env.world.config import Dynamics, Obstacle
 
-try:  # The batch API is new and marked experimental; fall back to per-body calls.
-    import pymunk.batch as _batch
-
-    _BATCH: Any = _batch if hasattr(_batch, "get_body_layout") else None
-except ImportError:  # pragma: no cover - pymunk < 6.6
-    _BATCH = None
-
-__all__ = ["COLLISION_SLOP", "DRIVE_ACCELERATION", "WALL_THICKNESS", "World", "limit_commands"]
+__all__ = ["COLLISION_SLOP", "DRIVE_ACCELERATION", "WALL_THICKNESS", "World"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -76,24 +71,6 @@ def _array(name: str, value: Any, shape: tuple[int, ...]) -> FloatArray:
     if not np.isfinite(array).all():
         raise ScenarioError(name, f"expected finite numbers, got {array.tolist()!r}")
     return array
-
-
-def limit_commands(
-    forward: FloatArray, turn: FloatArray, speeds: FloatArray, turns: FloatArray, limits: Any
-) -> tuple[FloatArray, FloatArray]:
-    """Commanded speeds and turn rates after the robots' limits, for arrays of any shape.
-
-    Clips to ``[-max, max]`` and to the acceleration window around the current
-    value: since speeds stay within their limits, that is clipping to the
-    window's part within them. ``limits`` has the per-robot ``_max_speed``,
-    ``_max_turn``, ``_dv`` and ``_dw`` (the largest change in one step) that
-    broadcast against the commands; m/s and rad/s.
-    """
-    f = np.minimum(forward, np.minimum(speeds + limits._dv, limits._max_speed))
-    np.maximum(f, np.maximum(speeds - limits._dv, -limits._max_speed), out=f)
-    w = np.minimum(turn, np.minimum(turns + limits._dw, limits._max_turn))
-    np.maximum(w, np.maximum(turns - limits._dw, -limits._max_turn), out=w)
-    return f, w
 
 
 def _convex(points: Sequence[tuple[float, float]]) -> bool:
@@ -251,39 +228,32 @@ class World:
         return [pymunk.Segment(body, u, v, t) for u, v in ((a, b), (b, c), (c, d), (d, a))]
 
     def _setup_batch(self) -> None:
-        """Prepare buffers for pymunk's batch API (if available and bodies come in order)."""
-        self._batch: Any = None
-        if _BATCH is None:  # pragma: no cover - pymunk without the batch layout API
-            return
-        fields = _BATCH.BodyFields
-        ids = _BATCH.Buffer()
-        _BATCH.get_space_bodies(self._space, fields.BODY_ID, ids)
+        """Prepare buffers for pymunk's batch API (bodies come in the order they were added)."""
+        fields = batch_io.BodyFields
+        ids = batch_io.Buffer()
+        batch_io.get_space_bodies(self._space, fields.BODY_ID, ids)
         # Records come in the space's own order: robots, drives, the static body.
         order = list(memoryview(ids.int_buf()).cast("P"))
         bodies = [*self._bodies, *self._drives, self._space.static_body]
         if order != [b.id for b in bodies]:  # pragma: no cover - not seen in pymunk 7.4
-            return
-        n, self._rows = self._n, len(order)
+            raise RuntimeError("pymunk iterates the bodies out of order; the batch I/O needs it")
+        self._rows = len(order)
         vel, ang, pos = fields.VELOCITY, fields.ANGULAR_VELOCITY, fields.POSITION
         self._set_fields = vel | ang
-        layout = _BATCH.get_body_layout(self._set_fields)
+        layout = batch_io.get_body_layout(self._set_fields)
         self._set_buf = np.zeros((self._rows, layout.float_stride))
         v, w = layout[vel][0], layout[ang][0]
         self._set_fields_index = (v, w)
-        self._set_robot_v = self._set_buf[:n, v : v + 2]
-        self._set_robot_w = self._set_buf[:n, w]
-        self._set_drive_vx = self._set_buf[n : 2 * n, v]
-        self._set_drive_vy = self._set_buf[n : 2 * n, v + 1]
-        self._set = _BATCH.Buffer()
+        self._set = batch_io.Buffer()
         self._set.set_float_buf(self._set_buf)
         # One layout serves every read: the heading and velocity before a substep
         # and the position and heading after it.
         self._get_fields = fields.ANGLE | pos | vel
-        layout = _BATCH.get_body_layout(self._get_fields)
+        layout = batch_io.get_body_layout(self._get_fields)
         self._get_angle, self._get_pos = layout[fields.ANGLE][0], layout[pos][0]
         self._get_v = layout[vel][0]
-        self._get = _BATCH.Buffer()
-        self._batch = _BATCH
+        self._get = batch_io.Buffer()
+        self._batch: Any = batch_io
 
     def _touching(self) -> set[tuple[int, int]]:
         """Touching pairs ``(i, j)``, ``i > j``, from the arbiters of the last step (-1: static)."""
@@ -318,15 +288,10 @@ class World:
 
     def _read(self) -> None:
         """Read positions and angles of every robot back from the space."""
-        if self._batch is not None:
-            data = self._fetch(self._get_fields)
-            self._rows_after = data.copy()
-            self._positions = data[:, self._get_pos : self._get_pos + 2].copy()
-            self._angles = data[:, self._get_angle].copy()
-        else:
-            bodies = self._bodies
-            self._positions = np.array([tuple(b.position) for b in bodies], dtype=np.float64)
-            self._angles = np.array([b.angle for b in bodies], dtype=np.float64)
+        data = self._fetch(self._get_fields)
+        self._rows_after = data.copy()
+        self._positions = data[:, self._get_pos : self._get_pos + 2].copy()
+        self._angles = data[:, self._get_angle].copy()
         self._headings = None
 
     def _command(self, name: str, value: npt.ArrayLike) -> FloatArray:
@@ -367,37 +332,26 @@ class World:
             forward: ``(N,)`` finite float64 forward speeds, m/s.
             turn: ``(N,)`` finite float64 turn rates, rad/s.
         """
-        f, w = limit_commands(forward, turn, self._speeds, self._turns, self)
-        self._speeds = f
-        self._turns = w
-        # A drive velocity set now moves the robot during the next substep, while
-        # the heading turns from angle + w h to angle + 2 w h: aim at the middle.
-        lead = w * (1.5 * self._h)
+        # The same compiled arithmetic as the batched world's, for a batch of one.
+        f = np.array(forward, dtype=np.float64, order="C")[None]
+        w = np.array(turn, dtype=np.float64, order="C")[None]
+        limit(f, w, self._speeds[None], self._turns[None], self._dv, self._dw,
+              self._max_speed, self._max_turn)  # fmt: skip
+        self._speeds, self._turns = f[0], w[0]
         space, h, batch = self._space, self._h, self._batch
-        if batch is not None:
-            self._set_robot_w[:] = w
-            pv, pa = self._get_v, self._get_angle
-            # Nothing touches the space between steps without reading it back
-            # (see :meth:`_read`), so the first substep starts from the last read.
-            data = self._rows_after
-            for k in range(self._substeps):
-                if k:
-                    data = self._fetch(self._get_fields)
-                self._set_robot_v[:] = data[:, pv : pv + 2]
-                aim = data[:, pa] + lead
-                np.multiply(f, np.cos(aim), out=self._set_drive_vx)
-                np.multiply(f, np.sin(aim), out=self._set_drive_vy)
-                batch.set_space_bodies(space, self._set_fields, self._set)
-                space.step(h)
-        else:
-            turn_list = w.tolist()
-            for _ in range(self._substeps):
-                aim = np.array([b.angle for b in self._bodies]) + lead
-                vx, vy = (f * np.cos(aim)).tolist(), (f * np.sin(aim)).tolist()
-                for k, (body, drive) in enumerate(zip(self._bodies, self._drives, strict=True)):
-                    body.angular_velocity = turn_list[k]
-                    drive.velocity = (vx[k], vy[k])
-                space.step(h)
+        sv, sw = self._set_fields_index
+        # Nothing touches the space between steps without reading it back
+        # (see :meth:`_read`), so the first substep starts from the last read.
+        data = self._rows_after
+        for k in range(self._substeps):
+            if k:
+                data = self._fetch(self._get_fields)
+            # A drive velocity set now moves the robot during the next substep, while
+            # the heading turns from angle + w h to angle + 2 w h: aim at the middle.
+            drive_rows(data[None], self._set_buf[None], f, w, 1.5 * h,
+                       self._get_angle, self._get_v, sv, sw)  # fmt: skip
+            batch.set_space_bodies(space, self._set_fields, self._set)
+            space.step(h)
         self._read()
         self._steps += 1
 

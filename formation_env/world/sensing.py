@@ -39,14 +39,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_env.errors import ScenarioError
+from formation_env.kernels.drive import move_pans
+from formation_env.kernels.sensing import sense_all
 from formation_env.scenario import LENGTH_UNITS, Scenario, Sensor, SensorTable
 from formation_env.world.angles import wrap_angle
 from formation_env.world.config import DetectionModel
 from formation_env.world.sight import (
     _check_segments,
     _check_targets,
-    _clear,
-    _complex,
     _vector,
     line_of_sight,
 )
@@ -403,10 +403,11 @@ def sense_teams(
 ) -> Readings:
     """Sense every robot's target in ``B`` teams at once; :class:`Readings` of ``(B, N)``.
 
-    The same model as :func:`sense`, team by team: every value is computed
-    element by element, so team ``b``'s readings are bit for bit those of the
-    team sensed alone. Each team draws from its own generator ``rngs[b]``:
-    ``N`` uniforms, then ``2N`` standard normals, whoever is visible.
+    The model of :func:`sense`, computed robot by robot in one compiled loop
+    (:func:`formation_env.kernels.sensing.sense_all`), so team ``b``'s readings
+    are bit for bit those of the team sensed alone. Each team draws from its
+    own generator ``rngs[b]``: ``N`` uniforms, then ``2N`` standard normals,
+    whoever is visible.
 
     Args:
         frame: Positions, headings, pans, targets, working sensors (and the
@@ -418,54 +419,80 @@ def sense_teams(
         model: The detection model.
         rngs: One generator per team.
     """
-    index, heading, pan = frame.targets, frame.headings, frame.pans
-    b, n = index.shape
-    # Index -1 (no target) picks the last robot; every such row is masked by ``has``.
-    has = index >= 0
-    z = _complex(frame.positions)
-    v = np.take_along_axis(z, index, axis=1) - z
-    true_distance = np.abs(v)
-    true_bearing = wrap_angle(np.arctan2(v.imag, v.real) - heading)
-    axis = wrap_angle(true_bearing - pan)
-    in_view = has & (axis >= limits.fov_min) & (axis <= limits.fov_max)
-    in_range = has & (true_distance >= limits.range_min) & (true_distance <= limits.range_max)
-    clear = _clear(z, v, radii, index, has, segments)
-    visible = in_range & in_view & clear & frame.working
-    excess = np.maximum(true_distance - model.knee, 0.0)
-    chance = (model.base_probability * visibility[index]) * np.exp(excess * (-1.0 / model.falloff))
-    probability = chance * visible
-
+    b, n = frame.targets.shape
     draws = np.empty((b, n))
     noise = np.empty((b, 2 * n))
     for k, rng in enumerate(rngs):
         rng.random(out=draws[k])
         rng.standard_normal(out=noise[k])
-    rho = model.miss_correlation
-    if rho > 0.0 and frame.previous is not None:
-        chance = chance * (1.0 - rho) + rho * frame.previous
-    detector = draws < chance
-    detected = visible & detector
-    distance = np.where(
-        detected, true_distance * (1.0 + model.distance_noise * noise[:, :n]), np.nan
+    previous = frame.previous
+    parameters = np.array(
+        [
+            model.knee,
+            model.falloff,
+            model.base_probability,
+            model.miss_correlation,
+            model.distance_noise,
+            model.bearing_noise,
+            0.0 if previous is None else 1.0,
+        ]
     )
-    bearing = wrap_angle(true_bearing + model.bearing_noise * noise[:, n:])
-    bearing[~detected] = np.nan
-    if not has.all():
-        true_distance[~has] = np.nan
-        true_bearing[~has] = np.nan
+    targets = np.ascontiguousarray(frame.targets, dtype=np.int64)
+    # The burst chain's state as the kernel keeps it: per observer and target.
+    detectors = np.ones((b, n, n), dtype=np.bool_)
+    if previous is not None:
+        # Followers' state sits under their target, the others' on the diagonal.
+        team, robot = np.indices((b, n)).reshape(2, -1)
+        column = np.where(targets >= 0, targets, np.arange(n)).reshape(-1)
+        detectors[team, robot, column] = np.asarray(previous).reshape(-1)
+    flags = np.empty((b, n, 6), dtype=np.bool_)
+    values = np.empty((b, n, 5))
+    sense_all(
+        _floats(frame.positions),
+        _floats(frame.headings),
+        _floats(frame.pans),
+        targets,
+        np.ascontiguousarray(frame.working, dtype=np.bool_),
+        _per_robot(limits.fov_min, b, n),
+        _per_robot(limits.fov_max, b, n),
+        _per_robot(limits.range_min, b, n),
+        _per_robot(limits.range_max, b, n),
+        _floats(radii),
+        _floats(visibility),
+        _floats(segments.reshape(-1, 2, 2)),
+        parameters,
+        detectors,
+        np.ones(b, dtype=np.bool_),
+        draws,
+        noise,
+        flags,
+        values,
+    )
     return Readings(
-        in_range=in_range,
-        in_view=in_view,
-        line_of_sight=clear,
-        visible=visible,
-        detected=detected,
-        detector=detector,
-        probability=probability,
-        distance=distance,
-        bearing=bearing,
-        true_distance=true_distance,
-        true_bearing=true_bearing,
+        in_range=flags[:, :, 0],
+        in_view=flags[:, :, 1],
+        line_of_sight=flags[:, :, 2],
+        visible=flags[:, :, 3],
+        detected=flags[:, :, 4],
+        detector=flags[:, :, 5],
+        probability=values[:, :, 0],
+        distance=values[:, :, 1],
+        bearing=values[:, :, 2],
+        true_distance=values[:, :, 3],
+        true_bearing=values[:, :, 4],
     )
+
+
+def _per_robot(array: FloatArray, b: int, n: int) -> FloatArray:
+    """``array`` (``(N,)`` or ``(B, N)``) as a C-contiguous ``(B, N)`` float64 array."""
+    result: FloatArray = np.ascontiguousarray(np.broadcast_to(array, (b, n)), dtype=np.float64)
+    return result
+
+
+def _floats(array: object) -> FloatArray:
+    """``array`` as a C-contiguous float64 array (the kernels' argument type)."""
+    result: FloatArray = np.ascontiguousarray(array, dtype=np.float64)
+    return result
 
 
 def clip_pan(
@@ -511,13 +538,21 @@ def clip_pan(
     shape = np.shape(geometry.pan_min)
     pan = _shaped(pans, shape, "pans")
     limit = _shaped(max_rate, shape[-1:], "max_rate")
-    # np.minimum/np.maximum: the same clipping as np.clip, several times faster on small arrays.
-    rate = np.maximum(np.minimum(_shaped(rate_cmd, shape, "rate_cmd"), limit), -limit)
-    moved = pan + rate * dt
-    if stuck is not None:
-        held = _shaped(stuck, shape, "stuck")
-        moved = np.where(np.isnan(held), moved, held)
-    result: FloatArray = np.maximum(np.minimum(moved, geometry.pan_max), geometry.pan_min)
+    rate = _shaped(rate_cmd, shape, "rate_cmd")
+    held = np.zeros((0, 0)) if stuck is None else _shaped(stuck, shape, "stuck")
+    rows = (1, shape[0]) if len(shape) == 1 else shape
+    out = np.empty(rows)
+    move_pans(
+        _floats(pan.reshape(rows)),
+        _floats(rate.reshape(rows)),
+        _floats(limit),
+        float(dt),
+        _floats(np.reshape(geometry.pan_min, rows)),
+        _floats(np.reshape(geometry.pan_max, rows)),
+        _floats(held.reshape(rows) if held.size else held),
+        out,
+    )
+    result: FloatArray = out.reshape(shape)
     return result
 
 

@@ -1,8 +1,7 @@
 """Line of sight between robots, blocked by robot bodies and obstacle segments.
 
-Vectorised over all robots: points are complex numbers ``x + iy``, so one
-outer product gives every robot's dot and cross products with every sight
-line at once. SI units (metres).
+The test is sensing's own (:func:`formation_env.kernels.sensing.clear_lines`,
+compiled); this module checks the arguments. SI units (metres).
 """
 
 from __future__ import annotations
@@ -11,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_env.errors import ScenarioError
+from formation_env.kernels.sensing import clear_lines
 
 __all__ = ["line_of_sight"]
 
@@ -41,85 +41,6 @@ def _check_segments(segments: object) -> FloatArray:
     if array.ndim != 3 or array.shape[1:] != (2, 2):
         raise ScenarioError("segments", f"expected shape (S, 2, 2), got {array.shape}")
     return array
-
-
-def _complex(points: FloatArray) -> NDArray[np.complex128]:
-    """Points of shape (..., 2) as complex numbers ``x + iy`` of shape (...)."""
-    return np.ascontiguousarray(points, dtype=np.float64).view(np.complex128)[..., 0]
-
-
-def _clear(
-    z: NDArray[np.complex128],
-    v: NDArray[np.complex128],
-    radii: FloatArray,
-    targets: IntArray,
-    has: BoolArray,
-    segments: FloatArray,
-) -> BoolArray:
-    """Line-of-sight test for valid inputs; rows without target come out False.
-
-    Points are complex numbers of shape ``(..., N)`` (any leading batch
-    shape, one team per row); robot ``i`` looks along ``v[i] = z[t] - z[i]``.
-    For every robot ``h``, ``(z[i] - z[h]) * conj(v[i])`` holds ``dot`` (real
-    part) and ``cross`` (imaginary part); ``h`` blocks when
-    ``-|v|^2 < dot < 0`` and ``cross^2 < r_h^2 |v|^2``. The robot itself
-    (``dot == 0``) and its target (whose ``dot`` *is* ``-|v|^2``) fall out exactly.
-    Every team's result is computed element by element, so it does not depend
-    on the other rows of the batch.
-    """
-    back = np.conj(v)[..., None]
-    product = (z[..., :, None] - z[..., None, :]) * back
-    dot = product.real
-    negative_length2 = np.take_along_axis(dot, targets[..., None], axis=-1)
-    cross = product.imag
-    blocking = (dot < 0) & (dot > negative_length2)
-    blocking &= cross * cross < negative_length2 * -(radii * radii)
-    clear: BoolArray = np.asarray(has & ~blocking.any(axis=-1))
-    if segments.shape[0]:
-        clear &= ~_crosses(z, back, targets, _complex(segments))
-    return clear
-
-
-def _crosses(
-    z: NDArray[np.complex128],
-    back: NDArray[np.complex128],
-    targets: IntArray,
-    ends: NDArray[np.complex128],
-) -> BoolArray:
-    """(..., N): whether the sight line ``z -> z[targets]`` meets any segment ``ends[s]``.
-
-    Touching counts: each segment's ends must not lie strictly on one side of
-    the other's line. Collinear pairs meet only if their bounding boxes overlap.
-    """
-    c = ends[:, 0]
-    d = ends[:, 1]
-    wall = np.conj(d - c)
-    from_c = z[..., None] - c
-    side_a = (from_c * wall).imag  # sides of the sight line's ends of segment s
-    side_b = np.take_along_axis(side_a, targets[..., None], axis=-2)
-    side_c = (from_c * back).imag  # sides of the segment's ends of sight line i
-    side_d = ((z[..., None] - d) * back).imag
-    worst = np.maximum(side_a * side_b, side_c * side_d)
-    meets = worst <= 0
-    touching = worst == 0  # rare: an end exactly on the other line, or collinear
-    if touching.any():
-        collinear = touching & (side_a == 0) & (side_b == 0)
-        a = z[..., None]
-        b = np.take_along_axis(z, targets, axis=-1)[..., None]
-        overlap = _overlap(a.real, b.real, c.real, d.real) & _overlap(
-            a.imag, b.imag, c.imag, d.imag
-        )
-        meets &= ~collinear | overlap
-    result: BoolArray = np.asarray(meets.any(axis=-1))
-    return result
-
-
-def _overlap(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> BoolArray:
-    """Whether intervals ``[min(a, b), max(a, b)]`` and ``[min(c, d), max(c, d)]`` overlap."""
-    low = np.maximum(np.minimum(a, b), np.minimum(c, d))
-    high = np.minimum(np.maximum(a, b), np.maximum(c, d))
-    result: BoolArray = low <= high
-    return result
 
 
 def line_of_sight(
@@ -158,5 +79,13 @@ def line_of_sight(
     body = _vector(radii, n, "radii")
     index = _check_targets(targets, n)
     walls = _check_segments(segments)
-    z = _complex(points)
-    return _clear(z, z[index] - z, body, index, index >= 0, walls)
+    out = np.empty((1, n), dtype=np.bool_)
+    clear_lines(
+        np.ascontiguousarray(points[None]),
+        index.astype(np.int64)[None],
+        np.ascontiguousarray(body),
+        np.ascontiguousarray(walls),
+        out,
+    )
+    result: BoolArray = out[0]
+    return result

@@ -26,18 +26,22 @@ def test_batched_pursuit_equals_the_python_follower(name: str) -> None:
     heading = rng.uniform(-np.pi, np.pi, teams)
     for step in range(400):
         drive = rng.random(teams) > 0.1
-        forward = np.full(teams, -1.0)
-        turn = np.full(teams, -1.0)
-        paths.command(drive, position, heading, forward, turn)
+        # The leader is robot 1 of 3 (the others' commands are not touched).
+        forward = np.full((teams, 3), -1.0)
+        turn = np.full((teams, 3), -1.0)
+        pos3 = np.repeat(position[:, None, :], 3, axis=1)
+        head3 = np.repeat(heading[:, None], 3, axis=1)
+        paths.command(drive, pos3, head3, np.ones(teams, dtype=np.int64), forward, turn)
+        assert (forward[:, [0, 2]] == -1.0).all() and (turn[:, [0, 2]] == -1.0).all()
         for t, follower in enumerate(singles):
             if drive[t]:
                 want = follower.command(position[t], float(heading[t]))
-                assert (forward[t], turn[t]) == want, (step, t)
+                assert (forward[t, 1], turn[t, 1]) == want, (step, t)
                 assert follower.done == paths.done[t]
                 assert follower.progress == paths.progress[t]
             else:
-                assert forward[t] == -1.0 and turn[t] == -1.0
-        position += np.column_stack([np.cos(heading), np.sin(heading)]) * forward[:, None] * 0.3
+                assert forward[t, 1] == 0.0 and turn[t, 1] == 0.0
+        position += np.column_stack([np.cos(heading), np.sin(heading)]) * forward[:, 1:2] * 0.3
         position += rng.normal(0.0, 0.01, position.shape)
-        heading += turn * 0.1 + rng.normal(0.0, 0.02, teams)
+        heading += turn[:, 1] * 0.1 + rng.normal(0.0, 0.02, teams)
     assert paths.progress.max() > 0.2

@@ -200,16 +200,18 @@ def test_arena_walls_hold_robots_in():
     assert (np.abs(w.positions) <= 1.0 - R + SLOP).all()
 
 
-def _episode(n=5, steps=200, *, batch=True):
-    rng = np.random.default_rng(7)
-    w = world(
+def _scene(n, rng):
+    return world(
         rng.uniform(-0.8, 0.8, size=(n, 2)) * [1.0, 0.3] + np.arange(n)[:, None] * [0.0, 0.35],
         rng.uniform(-math.pi, math.pi, size=n),
         obstacles=[Obstacle(((0.0, 2.5), (0.5, 2.0), (1.0, 2.5))), Obstacle(((-1, -1), (1, -1)))],
         arena=(-2.0, -2.0, 2.0, 3.0),
     )
-    if not batch:
-        w._batch = None  # the per-body fallback, for pymunk without the batch API
+
+
+def _episode(n=5, steps=200):
+    rng = np.random.default_rng(7)
+    w = _scene(n, rng)
     for _ in range(steps):
         w.step(rng.uniform(-0.4, 0.4, size=n), rng.uniform(-2.0, 2.0, size=n))
     return w
@@ -222,10 +224,22 @@ def test_determinism_bit_identical():
     assert a.speeds.tobytes() == b.speeds.tobytes()
 
 
-def test_batch_and_per_body_paths_agree_bit_for_bit():
-    a, b = _episode(), _episode(batch=False)
-    assert a.positions.tobytes() == b.positions.tobytes()
-    assert a.headings.tobytes() == b.headings.tobytes()
+def test_a_batch_of_worlds_steps_each_as_it_steps_alone():
+    from formation_env.world.batch_physics import BatchWorld
+
+    alone = _episode()
+    rng = np.random.default_rng(7)
+    teams = [_scene(5, rng)] + [_scene(5, np.random.default_rng(k)) for k in (1, 2)]
+    batch = BatchWorld(teams)
+    others = np.random.default_rng(3)
+    for _ in range(200):
+        forward = others.uniform(-0.4, 0.4, size=(3, 5))
+        turn = others.uniform(-2.0, 2.0, size=(3, 5))
+        forward[0], turn[0] = rng.uniform(-0.4, 0.4, size=5), rng.uniform(-2.0, 2.0, size=5)
+        batch.advance(forward, turn)
+    assert batch.positions[0].tobytes() == alone.positions.tobytes()
+    assert batch.headings[0].tobytes() == alone.headings.tobytes()
+    assert batch.speeds[0].tobytes() == alone.speeds.tobytes()
 
 
 def test_determinism_across_processes():

@@ -1,0 +1,124 @@
+"""The robots' drive commands for every team's pymunk space, in one compiled loop.
+
+What :meth:`formation_env.world.physics.World.advance` computes with numpy
+before each substep, robot by robot with the same operations (``cos`` and
+``sin`` are the C library's in both): speed and turn-rate limits and
+acceleration windows (:func:`limit`), then the batch buffer that pymunk reads
+(:func:`drive_rows`). Units: m/s, rad/s, rad.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+__all__ = ["drive_rows", "limit", "move_pans"]
+
+F = npt.NDArray[np.float64]
+
+
+@njit(cache=True, inline="always")
+def _window(command: float, current: float, step: float, top: float) -> float:
+    """``max(min(command, min(current + step, top)), max(current - step, -top))``."""
+    high = current + step
+    if top < high:
+        high = top
+    low = current - step
+    if -top > low:
+        low = -top
+    value = command if command < high else high
+    return value if value > low else low
+
+
+@njit(cache=True)
+def limit(
+    forward: F, turn: F, speeds: F, turns: F, dv: F, dw: F, max_speed: F, max_turn: F
+) -> None:
+    """Limit ``forward`` and ``turn`` (``(B, N)``) in place to each robot's window.
+
+    Clipped to ``[-max, max]`` and to at most ``dv`` (``dw``) from the current
+    speed (turn rate) ``speeds`` (``turns``).
+    """
+    teams, n = forward.shape
+    for b in range(teams):
+        for i in range(n):
+            forward[b, i] = _window(forward[b, i], speeds[b, i], dv[i], max_speed[i])
+            turn[b, i] = _window(turn[b, i], turns[b, i], dw[i], max_turn[i])
+
+
+@njit(cache=True)
+def drive_rows(
+    got: F,
+    out: F,
+    forward: F,
+    turn: F,
+    lead: float,
+    angle: int,
+    velocity: int,
+    set_velocity: int,
+    set_spin: int,
+) -> None:
+    """Fill the set buffer of every team for the next substep.
+
+    Args:
+        got: ``(B, rows, get stride)`` the bodies as read (robots first).
+        out: ``(B, rows, set stride)`` to write: each robot keeps its velocity
+            and turns at ``turn``; its drive (row ``N + i``) moves at
+            ``forward`` along the heading it will have halfway through the
+            substep, ``angle + lead * turn``.
+        forward: ``(B, N)`` limited forward speeds, m/s.
+        turn: ``(B, N)`` limited turn rates, rad/s.
+        lead: Seconds ahead at which the heading is aimed (1.5 substeps).
+        angle: Column of the angle in ``got``.
+        velocity: First column of the velocity in ``got``.
+        set_velocity: First column of the velocity in ``out``.
+        set_spin: Column of the angular velocity in ``out``.
+    """
+    teams, n = forward.shape
+    for b in range(teams):
+        for i in range(n):
+            w = turn[b, i]
+            out[b, i, set_velocity] = got[b, i, velocity]
+            out[b, i, set_velocity + 1] = got[b, i, velocity + 1]
+            out[b, i, set_spin] = w
+            aim = got[b, i, angle] + w * lead
+            f = forward[b, i]
+            out[b, n + i, set_velocity] = f * math.cos(aim)
+            out[b, n + i, set_velocity + 1] = f * math.sin(aim)
+
+
+@njit(cache=True)
+def move_pans(
+    pans: F,
+    rates: F,
+    max_rate: F,
+    dt: float,
+    pan_min: F,
+    pan_max: F,
+    stuck: F,
+    out: F,
+) -> None:
+    """Every sensor head's pan after one step, into ``out`` (``(B, N)``, rad).
+
+    The rate (rad/s) is clipped to ``[-max_rate, max_rate]``, integrated over
+    ``dt`` (s), replaced by ``stuck`` where that is not NaN (a stuck head;
+    ``stuck`` may be ``(0, 0)`` for none), and clipped to ``[pan_min, pan_max]``.
+    """
+    teams, n = pans.shape
+    held = stuck.shape[0] > 0
+    for b in range(teams):
+        for i in range(n):
+            top = max_rate[i]
+            rate = rates[b, i]
+            rate = rate if rate < top else top
+            rate = rate if rate > -top else -top
+            moved = pans[b, i] + rate * dt
+            if held and not math.isnan(stuck[b, i]):
+                moved = stuck[b, i]
+            high = pan_max[b, i]
+            moved = moved if moved < high else high
+            low = pan_min[b, i]
+            out[b, i] = moved if moved > low else low

@@ -1,0 +1,78 @@
+"""Formation errors of every follower of every team, in one compiled loop.
+
+:func:`formation_errors` is what :func:`formation_env.core.measures.team_metrics`
+documents, robot by robot: errors against the ideal place relative to the
+target in the frame of the leader's heading (thesis Section 5.1). Units: m, rad.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+from formation_env.kernels.scalar import wrap
+
+__all__ = ["formation_errors"]
+
+F = npt.NDArray[np.float64]
+I = npt.NDArray[np.int64]  # noqa: E741
+B = npt.NDArray[np.bool_]
+
+
+@njit(cache=True)
+def formation_errors(
+    pos: F,
+    heading: F,
+    leader: I,
+    target_or_self: I,
+    follows: B,
+    offsets: F,
+    desired: F,
+    values: F,
+) -> None:
+    """Write every robot's errors into ``values`` (``(B, N, 5)``).
+
+    Columns: position error (m), distance error (m), angle error (rad), and
+    the robot's place relative to its leader in the leader's frame, x ahead
+    and y to the left (m). Errors are 0 for robots without a target.
+
+    Args:
+        pos: ``(B, N, 2)`` positions, m.
+        heading: ``(B, N)`` headings, rad.
+        leader: ``(B,)`` leader per team.
+        target_or_self: ``(B, N)`` target id, own id for the leader.
+        follows: ``(B, N)`` whether each robot has a target.
+        offsets: ``(B, N, 2)`` formation offset of each target from its follower, m.
+        desired: ``(B, N, 2)`` desired separation (m) and bearing (rad).
+        values: ``(B, N, 5)`` out.
+    """
+    teams, n = follows.shape
+    for b in range(teams):
+        lead = leader[b]
+        theta = heading[b, lead]
+        c = math.cos(theta)
+        s = math.sin(theta)
+        lx, ly = pos[b, lead, 0], pos[b, lead, 1]
+        for i in range(n):
+            xi, yi = pos[b, i, 0], pos[b, i, 1]
+            rx, ry = xi - lx, yi - ly
+            values[b, i, 3] = rx * c + ry * s
+            values[b, i, 4] = -rx * s + ry * c
+            if not follows[b, i]:
+                values[b, i, 0] = 0.0
+                values[b, i, 1] = 0.0
+                values[b, i, 2] = 0.0
+                continue
+            t = target_or_self[b, i]
+            tx, ty = pos[b, t, 0], pos[b, t, 1]
+            dx, dy = tx - xi, ty - yi
+            ox, oy = offsets[b, i, 0], offsets[b, i, 1]
+            # The ideal place: the target less its offset, turned into the leader's frame.
+            mx = xi - (tx - (ox * c - oy * s))
+            my = yi - (ty - (ox * s + oy * c))
+            values[b, i, 0] = math.hypot(mx, my)
+            values[b, i, 1] = abs(math.hypot(dx, dy) - desired[b, i, 0])
+            values[b, i, 2] = abs(wrap(math.atan2(dy, dx) - theta - desired[b, i, 1]))

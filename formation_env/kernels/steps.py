@@ -1,0 +1,104 @@
+"""Loss counting and observations of every team, in compiled loops.
+
+:func:`count_losses` and :func:`fill_observations` do, robot by robot, what
+:class:`formation_env.core.TeamBatch` documents for a step after sensing: a
+follower's run of lost frames, the little and big losses it completes, the
+last reading held while lost, and the 18 observation values (float32).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+__all__ = ["count_losses", "fill_observations"]
+
+F = npt.NDArray[np.float64]
+I = npt.NDArray[np.int64]  # noqa: E741
+B = npt.NDArray[np.bool_]
+
+
+@njit(cache=True)
+def count_losses(
+    flags: B,
+    values: F,
+    targets: I,
+    rows: B,
+    frames_lost: I,
+    little: I,
+    big: I,
+    last: F,
+    little_loss: int,
+    big_loss: int,
+) -> None:
+    """Count this step's lost frames of the teams in ``rows`` (arrays updated in place).
+
+    Args:
+        flags: ``(B, N, 6)`` the readings' flags (column 4: detected).
+        values: ``(B, N, 5)`` the readings' values (columns 1, 2: measured
+            distance in m and bearing in rad).
+        targets: ``(B, N)`` target per robot, -1 for none.
+        rows: ``(B,)`` the teams whose step this is.
+        frames_lost: ``(B, N)`` consecutive frames without a detection.
+        little: ``(B, N)`` runs that reached ``little_loss + 1`` frames.
+        big: ``(B, N)`` runs that reached ``big_loss + 1`` frames.
+        last: ``(B, N, 2)`` the last measured distance and bearing.
+        little_loss: Frames of a normal loss.
+        big_loss: Frames that declare the target lost.
+    """
+    teams, n = targets.shape
+    for b in range(teams):
+        if not rows[b]:
+            continue
+        for i in range(n):
+            seen = flags[b, i, 4]
+            following = targets[b, i] >= 0
+            lost = 0 if seen or not following else frames_lost[b, i] + 1
+            frames_lost[b, i] = lost
+            if following and lost == little_loss + 1:
+                little[b, i] += 1
+            if following and lost == big_loss + 1:
+                big[b, i] += 1
+            if seen:
+                last[b, i, 0] = values[b, i, 1]
+                last[b, i, 1] = values[b, i, 2]
+
+
+@njit(cache=True)
+def fill_observations(
+    static: F,
+    flags: B,
+    values: F,
+    pans: F,
+    frames_lost: I,
+    speeds: F,
+    turns: F,
+    inbox: I,
+    last: F,
+    columns: I,
+    out: npt.NDArray[np.float32],
+) -> None:
+    """Every robot's observation vector into ``out`` (``(B, N, 18)`` float32).
+
+    ``static`` holds the columns fixed by the control graph; ``columns`` gives
+    the indices of detected, separation, bearing, pan, frames_lost, speed,
+    turn_rate, inbox, last_separation and last_bearing, in that order. A
+    reading not detected shows 0 separation and bearing.
+    """
+    teams, n, width = static.shape
+    for b in range(teams):
+        for i in range(n):
+            for k in range(width):
+                out[b, i, k] = np.float32(static[b, i, k])
+            seen = flags[b, i, 4]
+            out[b, i, columns[0]] = 1.0 if seen else 0.0
+            out[b, i, columns[1]] = np.float32(values[b, i, 1]) if seen else 0.0
+            out[b, i, columns[2]] = np.float32(values[b, i, 2]) if seen else 0.0
+            out[b, i, columns[3]] = np.float32(pans[b, i])
+            out[b, i, columns[4]] = np.float32(frames_lost[b, i])
+            out[b, i, columns[5]] = np.float32(speeds[b, i])
+            out[b, i, columns[6]] = np.float32(turns[b, i])
+            out[b, i, columns[7]] = np.float32(inbox[b, i])
+            out[b, i, columns[8]] = np.float32(last[b, i, 0])
+            out[b, i, columns[9]] = np.float32(last[b, i, 1])
