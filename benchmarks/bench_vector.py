@@ -28,12 +28,16 @@ timed loop cycles through. Cases:
   through the PettingZoo parallel API as in ``bench_env.py``: there the
   resets between episodes are neither timed nor counted as steps.
 - ``formation scripted dynamic``: the scripted baseline (policy ``dynamic``:
-  the thesis's controller and switching protocol) driving 256 teams of
-  ``aibo-diamond`` on ``straight-6m`` with the ``blob-bursts`` noise and a
-  big-loss threshold of 4 frames (the ``switching`` experiment's hardest
-  setting, so the protocol has work to do): per step the protocols of the
+  the thesis's controller and switching protocol) on ``aibo-diamond`` and
+  ``straight-6m``: ``parallel_env`` is one team through the PettingZoo dict API
+  (``make_policy``, ``policy.act``, ``env.step``: the way it ran before the
+  batched core); ``batch`` drives 256 teams (per step the protocols of the
   teams with a loss or a message, one call of the batched controller, one
-  step of the core; ended teams are reset in the timed loop.
+  step of the core; ended teams are reset in the timed loop) with the env's
+  default detection model; ``batch, switching`` the same with the
+  ``blob-bursts`` noise and a big-loss threshold of 4 frames (the
+  ``switching`` experiment's hardest setting, where about one team in six
+  runs the protocol's graph recomputation at any time).
 
 The ``resets`` column counts sub-environment (team) resets in the timed rounds.
 
@@ -216,16 +220,17 @@ def _formation_vector(scenario: str, num_envs: int) -> tuple[Runner, int]:
     return run, n
 
 
-def _formation_scripted(scenario: str, num_envs: int, policy: str) -> tuple[Runner, int]:
+def _formation_scripted(
+    scenario: str, num_envs: int, policy: str, switching: bool
+) -> tuple[Runner, int]:
     """The scripted baseline driving a batch: protocol per team, controller and core batched."""
     from formation_env.baselines.batch import ScriptedTeams
     from formation_env.core import TeamBatch
     from formation_env.envs.options import resolve_options
     from formation_env.world.noise import noise_model
 
-    options = resolve_options(
-        scenario, COURSE, None, MAX_CYCLES, {"detection": noise_model("blob-bursts"), "big_loss": 4}
-    )
+    noisy = {"detection": noise_model("blob-bursts"), "big_loss": 4} if switching else {}
+    options = resolve_options(scenario, COURSE, None, MAX_CYCLES, noisy)
     core = TeamBatch(options, num_envs)
     core.reset(list(range(num_envs)))
     teams = ScriptedTeams(core, policy, {})
@@ -244,6 +249,32 @@ def _formation_scripted(scenario: str, num_envs: int, policy: str) -> tuple[Runn
         return time.perf_counter() - start, resets
 
     return run, core.n
+
+
+def _scripted_single(scenario: str, policy: str) -> tuple[Runner, int]:
+    """The scripted baseline on one ``parallel_env`` through its dict API, as before batching."""
+    import formation_env
+    from formation_env.baselines import make_policy
+
+    env = formation_env.parallel_env(scenario, course=COURSE, max_cycles=MAX_CYCLES)
+    scripted = make_policy(policy, env)
+    state: dict[str, Any] = {"obs": env.reset(seed=0)[0]}
+    scripted.reset()
+
+    def run(k: int) -> tuple[float, int]:
+        resets = 0
+        obs = state["obs"]
+        start = time.perf_counter()
+        for _ in range(k):
+            if not env.agents:
+                obs, _ = env.reset()
+                scripted.reset()
+                resets += 1
+            obs, *_ = env.step(scripted.act(obs))
+        state["obs"] = obs
+        return time.perf_counter() - start, resets
+
+    return run, len(env.possible_agents)
 
 
 def _pistonball(n_pistons: int) -> tuple[Runner, int]:
@@ -279,10 +310,29 @@ def cases() -> list[Case]:
         )
     result.append(
         Case(
-            "formation scripted dynamic aibo-diamond",
+            "formation scripted dynamic, parallel_env",
+            4,
+            1,
+            lambda: _scripted_single("aibo-diamond", "dynamic"),
+            kind="scripted",
+        )
+    )
+    result.append(
+        Case(
+            "formation scripted dynamic, batch",
             4,
             NUM_ENVS,
-            lambda: _formation_scripted("aibo-diamond", NUM_ENVS, "dynamic"),
+            lambda: _formation_scripted("aibo-diamond", NUM_ENVS, "dynamic", False),
+            versus="scripted",
+        )
+    )
+    result.append(
+        Case(
+            "formation scripted dynamic, batch, switching",
+            4,
+            NUM_ENVS,
+            lambda: _formation_scripted("aibo-diamond", NUM_ENVS, "dynamic", True),
+            versus="scripted",
         )
     )
     result.append(

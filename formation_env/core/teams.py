@@ -36,7 +36,7 @@ from formation_env.envs.options import EnvOptions
 from formation_env.errors import ScenarioError
 from formation_env.kernels.drive import move_pans
 from formation_env.kernels.sensing import sense_all
-from formation_env.kernels.steps import count_losses
+from formation_env.kernels.steps import count_losses, draw_noise
 from formation_env.world.batch_physics import BatchWorld
 from formation_env.world.channel import BroadcastChannel
 from formation_env.world.courses import PathFollower, arena_for
@@ -123,6 +123,7 @@ class TeamBatch:
         self._random: list[TeamRandom | None] = [None] * b
         self._episode_seeded = np.zeros(b, dtype=np.bool_)
         self._built = False
+        self._rng_list: Any = None
         self.world: BatchWorld
         self.readings: Readings
 
@@ -168,6 +169,8 @@ class TeamBatch:
             )
             sense, fault, channel = episode.spawn(3)
             self._random[t] = TeamRandom(episode, sense, fault, channel)
+            if self._rng_list is not None:
+                self._rng_list[t] = sense
             world = World(
                 positions=start,
                 headings=np.zeros(self.n),
@@ -274,6 +277,19 @@ class TeamBatch:
         self._sense()
         return self.readings
 
+    def _sense_rngs(self) -> Any:
+        """The teams' sensing generators as a numba typed list (rebuilt after a reset)."""
+        if self._rng_list is None:
+            from numba.typed import List
+
+            self._rng_list = List([r.sense for r in self._random if r is not None])
+        return self._rng_list
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_rng_list"] = None  # rebuilt from the generators, which pickle
+        return state
+
     def _drive_leaders(self, forward: FloatArray, turn: FloatArray) -> None:
         """The leaders' commands: the path follower's, or standing still while paused."""
         self.leaders.command(
@@ -294,18 +310,12 @@ class TeamBatch:
         g = self.graphs
         b, n = self.num_teams, self.n
         sensed = np.ones(b, dtype=np.bool_)
-        teams: Sequence[int] = range(b)
         if rows is not None and len(rows) < b:
             sensed[:] = False
             sensed[rows] = True
-            teams = [int(t) for t in rows]
         draws = np.empty((b, n))
         noise = np.empty((b, 2 * n))
-        for t in teams:
-            random = self._random[t]
-            assert random is not None
-            random.sense.random(out=draws[t])
-            random.sense.standard_normal(out=noise[t])
+        draw_noise(self._sense_rngs(), sensed, draws, noise)
         if self.has_faults:
             self._working = np.stack([f.working(g.sensors[t]) for t, f in enumerate(self.faults)])
         flags = np.empty((b, n, 6), dtype=np.bool_)

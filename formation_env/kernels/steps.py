@@ -8,11 +8,13 @@ last reading held while lost, and the 18 observation values (float32).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-__all__ = ["count_losses", "fill_observations"]
+__all__ = ["count_losses", "draw_noise", "fill_observations"]
 
 F = npt.NDArray[np.float64]
 I = npt.NDArray[np.int64]  # noqa: E741
@@ -102,3 +104,21 @@ def fill_observations(
             out[b, i, columns[7]] = np.float32(inbox[b, i])
             out[b, i, columns[8]] = np.float32(last[b, i, 0])
             out[b, i, columns[9]] = np.float32(last[b, i, 1])
+
+
+@njit(cache=True)
+def draw_noise(rngs: Any, rows: B, draws: F, noise: F) -> None:
+    """Each sensed team's draws for this step, from its own generator.
+
+    ``rngs[b]`` (a ``numpy.random.Generator``; numba draws the same stream as
+    NumPy) gives team ``b``'s ``N`` uniforms into ``draws[b]``, then its
+    ``2 N`` standard normals into ``noise[b]``, for the teams in ``rows``.
+    """
+    for b in range(draws.shape[0]):
+        if not rows[b]:
+            continue
+        rng = rngs[b]
+        for i in range(draws.shape[1]):
+            draws[b, i] = rng.random()
+        for i in range(noise.shape[1]):
+            noise[b, i] = rng.standard_normal()

@@ -28,9 +28,10 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.errors import ScenarioError
-from formation_env.kernels.drive import drive_rows, limit
+from formation_env.kernels.drive import limit
 from formation_env.world.angles import wrap_angle
 from formation_env.world.physics import World
+from formation_env.world.spaces import make_stepper
 
 __all__ = ["BatchWorld"]
 
@@ -100,6 +101,8 @@ class BatchWorld:
         self._set_fn = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")
         self._calls: list[tuple[Any, Any, Any, Any, Any]] = [None] * b  # type: ignore[list-item]
         self._keep: list[Any] = [None] * b
+        # The same records by address, for the compiled loop (make_stepper).
+        self._addresses = np.zeros((5, b), dtype=np.int64)
         for k in range(b):
             self._wire_team(k)
 
@@ -120,7 +123,7 @@ class BatchWorld:
         set_data.fields = world._set_fields.value
         set_data.floatArray = set_buf._float_arr
         set_data.intArray = set_buf._int_arr
-        self._keep[k] = (get_buf, set_buf)
+        self._keep[k] = (get_buf, set_buf, get_data, set_data)
         self._calls[k] = (
             world._space._space,
             get_data,
@@ -128,6 +131,11 @@ class BatchWorld:
             set_data,
             set_buf._float_arr,
         )
+        # A record's fill count is the first field (an int) of its float array.
+        for row, cdata in enumerate(
+            (world._space._space, set_data, set_buf._float_arr, get_data, get_buf._float_arr)
+        ):
+            self._addresses[row, k] = int(ffi.cast("uintptr_t", cdata))
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickle the worlds and the state; the cffi wiring is rebuilt on load."""
@@ -151,6 +159,10 @@ class BatchWorld:
 
     def _read(self) -> None:
         self._fetch()
+        self._take()
+
+    def _take(self) -> None:
+        """Positions and angles from the last read."""
         robots = self._get_rows[:, : self._n]
         self._positions = robots[:, :, self._pp : self._pp + 2].copy()
         self._angles = robots[:, :, self._pa].copy()
@@ -169,18 +181,13 @@ class BatchWorld:
         w = np.array(turn, dtype=np.float64, order="C")
         limit(f, w, self._speeds, self._turns, self._dv, self._dw, self._max_speed, self._max_turn)
         self._speeds, self._turns = f, w
-        lib, set_fn, h = self._lib, self._set_fn, self._h
-        lead = 1.5 * h
-        got = self._get_rows
-        for k in range(self._substeps):
-            if k:
-                self._fetch()
-            drive_rows(got, self._set_rows, f, w, lead, self._pa, self._pv, self._sv, self._sw)
-            for space, _, _, set_data, set_arr in self._calls:
-                set_arr.num = 0
-                lib.cpSpaceEachBody(space, set_fn, set_data)
-                lib.cpSpaceStep(space, h)
-        self._read()
+        spaces, set_data, set_num, get_data, get_num = self._addresses
+        make_stepper()(
+            spaces, set_data, set_num, get_data, get_num, self._substeps, self._h,
+            self._get_rows, self._set_rows, f, w, 1.5 * self._h,
+            self._pa, self._pv, self._sv, self._sw,
+        )  # fmt: skip
+        self._take()
         for world in self._worlds:
             world._steps += 1
 
