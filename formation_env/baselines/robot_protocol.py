@@ -83,6 +83,30 @@ class Team:
         self.initiators: list[str] = []
         self.affected: set[int] = set()
         self.recomputed = False
+        # Algorithm 9 is a pure function of the old graph, the lost robots and
+        # the table: robots that saw the same losses compute the same graph, so
+        # the team computes each distinct recomputation once (None: no legal graph).
+        self.reassigned: dict[tuple[object, ...], ControlGraph | None] = {}
+
+    def reassign(
+        self, old: ControlGraph, robots: list[int], table: ImpossibleMonitoringTable
+    ) -> ControlGraph | None:
+        """:func:`reassign_targets` of the team's multi-graph, once per distinct input."""
+        key = (
+            old.leader,
+            tuple(old.target),
+            tuple(old.sensor),
+            tuple(robots),
+            frozenset(table.entries.items()),
+            id(table.update),
+            id(table.weight_map),
+        )
+        if key not in self.reassigned:
+            try:
+                self.reassigned[key] = reassign_targets(self.multigraph, old, robots, table)
+            except NoLegalControlGraphError:
+                self.reassigned[key] = None  # no robot can lead any more
+        return self.reassigned[key]
 
 
 class RobotProtocol:
@@ -340,10 +364,8 @@ class RobotProtocol:
             for edge in sorted(losses.values()):
                 table = table.record_loss(*edge)
         affected = affected_set(old, robots)
-        try:
-            new = reassign_targets(team.multigraph, old, robots, table)
-        except NoLegalControlGraphError:
-            new = old  # no robot can lead any more: keep the graph
+        recomputed = team.reassign(old, robots, table)
+        new = old if recomputed is None else recomputed  # no legal graph: keep the old one
         if new.leader != old.leader:
             affected = frozenset(range(len(team.names)))
         self.graph, self.table = new, table
