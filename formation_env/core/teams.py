@@ -42,7 +42,12 @@ from formation_env.world.channel import BroadcastChannel
 from formation_env.world.courses import PathFollower, arena_for
 from formation_env.world.faults import FaultState
 from formation_env.world.physics import World
-from formation_env.world.sensing import Readings, marker_visibility
+from formation_env.world.sensing import (
+    Readings,
+    detection_parameters,
+    marker_visibility,
+    readings_of,
+)
 
 __all__ = ["TeamBatch", "TeamRandom"]
 
@@ -109,19 +114,8 @@ class TeamBatch:
         self.arena = arena_for(options.course, self.start - self.start[lead])
         self.has_faults = bool(options.faults) or options.random_faults is not None
         model = options.detection
-        self._model = np.array(
-            [
-                model.knee,
-                model.falloff,
-                model.base_probability,
-                model.miss_correlation,
-                model.distance_noise,
-                model.bearing_noise,
-                1.0 if model.miss_correlation > 0.0 else 0.0,
-            ]
-        )
+        self._model = detection_parameters(model, bursts=model.miss_correlation > 0.0)
         self._random: list[TeamRandom | None] = [None] * b
-        self._episode_seeded = np.zeros(b, dtype=np.bool_)
         self._built = False
         self._rng_list: Any = None
         self.world: BatchWorld
@@ -359,19 +353,7 @@ class TeamBatch:
             opts.big_loss,
         )
         self._flags, self._values = flags, values
-        self.readings = Readings(
-            in_range=flags[:, :, 0],
-            in_view=flags[:, :, 1],
-            line_of_sight=flags[:, :, 2],
-            visible=flags[:, :, 3],
-            detected=flags[:, :, 4],
-            detector=flags[:, :, 5],
-            probability=values[:, :, 0],
-            distance=values[:, :, 1],
-            bearing=values[:, :, 2],
-            true_distance=values[:, :, 3],
-            true_bearing=values[:, :, 4],
-        )
+        self.readings = readings_of(flags, values)
         self._metrics: TeamMetrics | None = None
 
     # ------------------------------------------------------------ team edits

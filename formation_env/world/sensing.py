@@ -426,17 +426,7 @@ def sense_teams(
         rng.random(out=draws[k])
         rng.standard_normal(out=noise[k])
     previous = frame.previous
-    parameters = np.array(
-        [
-            model.knee,
-            model.falloff,
-            model.base_probability,
-            model.miss_correlation,
-            model.distance_noise,
-            model.bearing_noise,
-            0.0 if previous is None else 1.0,
-        ]
-    )
+    parameters = detection_parameters(model, bursts=previous is not None)
     targets = np.ascontiguousarray(frame.targets, dtype=np.int64)
     # The burst chain's state as the kernel keeps it: per observer and target.
     detectors = np.ones((b, n, n), dtype=np.bool_)
@@ -468,6 +458,26 @@ def sense_teams(
         flags,
         values,
     )
+    return readings_of(flags, values)
+
+
+def detection_parameters(model: DetectionModel, bursts: bool) -> FloatArray:
+    """The detection model as the sensing kernel reads it (``bursts``: keep the burst chain)."""
+    return np.array(
+        [
+            model.knee,
+            model.falloff,
+            model.base_probability,
+            model.miss_correlation,
+            model.distance_noise,
+            model.bearing_noise,
+            1.0 if bursts else 0.0,
+        ]
+    )
+
+
+def readings_of(flags: BoolArray, values: FloatArray) -> Readings:
+    """:class:`Readings` as views of the kernel's ``(B, N, 6)`` flags and ``(B, N, 5)`` values."""
     return Readings(
         in_range=flags[:, :, 0],
         in_view=flags[:, :, 1],
