@@ -166,6 +166,7 @@ def run_scripted_batch(
         done = core.finished & running
         finished |= done
         running &= ~(done | core.truncated)
+    teams.settle()
     protocols, views = teams.protocols, teams.views
     results = []
     for t, view in enumerate(views):
@@ -218,6 +219,13 @@ class ScriptedTeams:
         )
         self._names = list(core.names)
         self._halted = np.zeros((core.num_teams, core.n), dtype=np.bool_)
+        b = core.num_teams
+        # Idle steps are only counted here and handed to a team's protocol
+        # before its next busy step (or when its stats are read).
+        self._active = np.zeros(b, dtype=np.bool_)
+        self._idle = np.zeros(b, dtype=np.int64)
+        self._idle_cycles = np.zeros(b, dtype=np.int64)
+        self._big = np.array([p.big_loss for p in self.protocols or ()], dtype=np.int64)
 
     def restart(self, teams: Sequence[int]) -> None:
         """Forget ``teams``' estimates and protocol state (call after resetting them)."""
@@ -225,6 +233,22 @@ class ScriptedTeams:
         if self.protocols is not None:
             for t in teams:
                 self.protocols[t].reset()
+                self._big[t] = self.protocols[t].big_loss
+            rows = list(teams)
+            self._active[rows] = False
+            self._idle[rows] = 0
+            self._idle_cycles[rows] = 0
+
+    def settle(self) -> None:
+        """Hand every team's counted idle steps to its protocol (before reading its stats)."""
+        for t in np.flatnonzero(self._idle).tolist():
+            self._settle(t)
+
+    def _settle(self, t: int) -> None:
+        assert self.protocols is not None
+        self.protocols[t].idle_steps(int(self._idle[t]), int(self._idle_cycles[t]))
+        self._idle[t] = 0
+        self._idle_cycles[t] = 0
 
     def step(self, running: npt.NDArray[np.bool_]) -> None:
         """One step of every team in ``running``; the others stand still, untouched."""
@@ -233,29 +257,25 @@ class ScriptedTeams:
         halted = self._halted
         if self.protocols is not None:
             halted[:] = False
-            _step_protocols(self.protocols, obs, running, halted, self._names, core)
+            self._step_protocols(obs, running)
         live = np.repeat(running[:, None], core.n, axis=1)
         actions = self.controller.act(obs, halted, live)
         core.advance(actions.astype(np.float64))
 
-
-def _step_protocols(
-    protocols: list[SwitchingProtocol],
-    obs: np.ndarray,
-    running: np.ndarray,
-    halted: np.ndarray,
-    names: list[str],
-    core: TeamBatch,
-) -> None:
-    """Run every running team's protocol; idle ones only count the step."""
-    big = np.array([p.big_loss for p in protocols])
-    lost = (obs[..., _FRAMES_LOST] > big[:, None]) & (obs[..., _HAS_TARGET] > 0.5)
-    busy = np.asarray((obs[..., _INBOX] > 0).any(axis=1) | lost.any(axis=1))
-    for t in np.flatnonzero(running).tolist():
-        protocol = protocols[t]
-        if not busy[t] and not protocol.active:
-            protocol.idle_step(bool(core.graphs.cyclic[t]))
-            continue
-        waiting = protocol.step({name: obs[t, i] for i, name in enumerate(names)})
-        for name in waiting:
-            halted[t, names.index(name)] = True
+    def _step_protocols(self, obs: npt.NDArray[np.float32], running: npt.NDArray[np.bool_]) -> None:
+        """Run the protocol of every running team with a loss, a message or a switch under way."""
+        assert self.protocols is not None
+        lost = (obs[..., _FRAMES_LOST] > self._big[:, None]) & (obs[..., _HAS_TARGET] > 0.5)
+        busy = (obs[..., _INBOX] > 0).any(axis=1) | lost.any(axis=1) | self._active
+        idle = running & ~busy
+        self._idle += idle
+        self._idle_cycles += idle & self.core.graphs.cyclic
+        names, halted = self._names, self._halted
+        for t in np.flatnonzero(running & busy).tolist():
+            if self._idle[t]:
+                self._settle(t)
+            protocol = self.protocols[t]
+            waiting = protocol.step({name: obs[t, i] for i, name in enumerate(names)})
+            self._active[t] = protocol.active
+            for name in waiting:
+                halted[t, names.index(name)] = True

@@ -191,13 +191,18 @@ class SwitchingProtocol:
         return self._active
 
     def idle_step(self, has_cycle: bool) -> None:
-        """A step in which nothing happens: no message, no loss, no switch under way.
+        """A step in which nothing happens: no message, no loss, no switch under way."""
+        self.idle_steps(1, int(has_cycle))
+
+    def idle_steps(self, count: int, cycles: int) -> None:
+        """``count`` steps in which nothing happens, ``cycles`` of them with a cycle of targets.
 
         What :meth:`step` does then, for callers that know it without looking
-        at every robot's observation (the batched runner checks all teams at once).
+        at every robot's observation (the batched runner checks all teams at
+        once and settles a team's idle steps before its next busy one).
         """
-        self._team.step += 1
-        self.stats.cycle_steps += has_cycle
+        self._team.step += count
+        self.stats.cycle_steps += cycles
 
     def graphs_agree(self) -> bool:
         """Whether every instance holds the same graph (leader, targets, sensors)."""
