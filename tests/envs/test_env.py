@@ -292,3 +292,18 @@ def test_pettingzoo_state_test(scenario, course):
     env = formation_env.parallel_env(scenario=scenario, course=course)
     env.reset(seed=0)
     assert env.state().shape == env.state_space.shape == (10 * len(env.possible_agents) + 1,)
+
+
+def test_a_head_stuck_beyond_its_limits_stays_at_the_nearest_limit():
+    # One rule for stuck heads (clip_pan's): a fault angle past the pan range holds
+    # the head at the limit, in the env as in clip_pan.
+    env = formation_env.parallel_env(
+        "aibo-diamond", faults=[Fault("stuck-pan", "Shayke", start=0.0, angle_deg=170.0)]
+    )
+    obs, _ = env.reset(seed=0)
+    for _ in range(3):
+        obs, *_ = env.step({a: np.ones(3, dtype=np.float32) * -1 for a in env.agents})
+    from formation_env.envs import layout
+
+    row = obs["Shayke"]
+    assert row[layout.obs_index("pan")] == pytest.approx(row[layout.obs_index("pan_max")])
