@@ -360,28 +360,40 @@ def measure(all_cases: list[Case], rounds: int, budget: float, steps: int | None
         except Exception as error:  # a peer that breaks must not take the table down
             case.missing = f"failed: {type(error).__name__}: {error}"
             continue
-        # Warm-up, then calibrate: about ``budget`` seconds of stepping per round.
-        case.run(5)
-        probe = 5
-        while True:
-            elapsed, _ = case.run(probe)
-            if elapsed >= min(0.25, budget / 2) or probe >= 1_000_000:
-                break
-            probe *= 4
-        per_step = max(elapsed / probe, 1e-9)
-        case.steps = steps if steps is not None else max(5, round(budget / per_step))
+        case.steps = calibrate(case.run, budget, steps, 5)
     live = [c for c in live if not c.missing]
-    if not live:
-        return
+    round_robin(live, rounds, lambda case: case.n)
+
+
+def calibrate(run: Runner, budget: float, steps: int | None, least: int) -> int:
+    """Warm ``run`` up, then the steps per round that take about ``budget`` seconds."""
+    run(least)
+    probe = least
+    while True:
+        elapsed, _ = run(probe)
+        if elapsed >= min(0.25, budget / 2) or probe >= 1_000_000:
+            break
+        probe *= 4
+    per_step = max(elapsed / probe, 1e-9)
+    return steps if steps is not None else max(least, round(budget / per_step))
+
+
+def round_robin(live: list[Any], rounds: int, agents: Callable[[Any], int]) -> None:
+    """Run every case's ``steps`` per round, each round starting one case further on.
+
+    Appends agent-steps per second (``agents(case)`` agents per step) to
+    ``case.rates`` and counts ``case.resets``.
+    """
     for r in range(rounds):
         order = live[r % len(live) :] + live[: r % len(live)]
         for case in order:
             assert case.run is not None
             gc.collect()
             elapsed, resets = case.run(case.steps)
-            case.rates.append(case.steps * case.n / elapsed)
+            case.rates.append(case.steps * agents(case) / elapsed)
             case.resets += resets
-        print(f"  round {r + 1}/{rounds} done", file=sys.stderr, flush=True)
+        if live:
+            print(f"  round {r + 1}/{rounds} done", file=sys.stderr, flush=True)
 
 
 def report(all_cases: list[Case]) -> str:

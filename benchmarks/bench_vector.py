@@ -77,10 +77,8 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 import argparse
 import contextlib
-import gc
 import platform
 import statistics
-import sys
 import time
 import warnings
 from collections.abc import Callable
@@ -90,7 +88,16 @@ from typing import Any
 import numpy as np
 
 # The sibling script (this folder is sys.path[0] when run as a script).
-from bench_env import _episode_runner, _import_message, _ours, _pin_to_one_core, _pool, _version
+from bench_env import (
+    _episode_runner,
+    _import_message,
+    _ours,
+    _pin_to_one_core,
+    _pool,
+    _version,
+    calibrate,
+    round_robin,
+)
 
 NUM_ENVS = 256
 COURSE = "straight-6m"
@@ -373,30 +380,12 @@ def measure(all_cases: list[Case], rounds: int, budget: float, steps: int | None
             continue
         assert case.run is not None
         try:
-            case.run(3)  # warm-up
-            probe = 3
-            while True:
-                elapsed, _ = case.run(probe)
-                if elapsed >= min(0.25, budget / 2) or probe >= 1_000_000:
-                    break
-                probe *= 4
+            case.steps = calibrate(case.run, budget, steps, 3)
         except Exception as error:
             case.missing = f"failed: {type(error).__name__}: {error}"
             continue
-        per_step = max(elapsed / probe, 1e-9)
-        case.steps = steps if steps is not None else max(3, round(budget / per_step))
         live.append(case)
-    if not live:
-        return
-    for r in range(rounds):
-        order = live[r % len(live) :] + live[: r % len(live)]
-        for case in order:
-            assert case.run is not None
-            gc.collect()
-            elapsed, resets = case.run(case.steps)
-            case.rates.append(case.steps * case.num_envs * case.n_agents / elapsed)
-            case.resets += resets
-        print(f"  round {r + 1}/{rounds} done", file=sys.stderr, flush=True)
+    round_robin(live, rounds, lambda case: case.num_envs * case.n_agents)
 
 
 def report(all_cases: list[Case]) -> str:
