@@ -98,8 +98,8 @@ class BatchWorld:
         batch = first._batch
         self._lib, self._batch = lib, batch
         self._get_fn = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
-        self._set_fn = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")
-        self._calls: list[tuple[Any, Any, Any, Any, Any]] = [None] * b  # type: ignore[list-item]
+        # Per team, what a read from Python needs (stepping goes through make_stepper).
+        self._calls: list[tuple[Any, Any, Any]] = [None] * b  # type: ignore[list-item]
         self._keep: list[Any] = [None] * b
         # The same records by address, for the compiled loop (make_stepper).
         self._addresses = np.zeros((5, b), dtype=np.int64)
@@ -124,13 +124,7 @@ class BatchWorld:
         set_data.floatArray = set_buf._float_arr
         set_data.intArray = set_buf._int_arr
         self._keep[k] = (get_buf, set_buf, get_data, set_data)
-        self._calls[k] = (
-            world._space._space,
-            get_data,
-            get_buf._float_arr,
-            set_data,
-            set_buf._float_arr,
-        )
+        self._calls[k] = (world._space._space, get_data, get_buf._float_arr)
         # A record's fill count is the first field (an int) of its float array.
         for row, cdata in enumerate(
             (world._space._space, set_data, set_buf._float_arr, get_data, get_buf._float_arr)
@@ -153,7 +147,7 @@ class BatchWorld:
     def _fetch(self) -> None:
         """Read every space's bodies into ``self._get_rows``."""
         lib, fn = self._lib, self._get_fn
-        for space, get_data, get_arr, _, _ in self._calls:
+        for space, get_data, get_arr in self._calls:
             get_arr.num = 0
             lib.cpSpaceEachBody(space, fn, get_data)
 
