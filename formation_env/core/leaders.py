@@ -98,6 +98,13 @@ class LeaderPaths:
         result: FloatArray = np.where(self._done | (self._length == 0.0), 1.0, covered)
         return result
 
+    def progress_of(self, team: int) -> float:
+        """Team ``team``'s :attr:`progress` (computed for that team alone)."""
+        length = float(self._length[team])
+        if self._done[team] or length == 0.0:
+            return 1.0
+        return min(1.0, float(self._s[team]) / length)
+
     def path(self, team: int) -> FloatArray:
         """``(M, 2)`` team ``team``'s polyline in world coordinates, m."""
         return self.followers[team].path

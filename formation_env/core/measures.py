@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from formation_env.kernels.metrics import formation_errors
+from formation_env.kernels.metrics import formation_errors, formation_flags
 
 if TYPE_CHECKING:
     from formation_env.core.graphs import TeamGraphs
@@ -100,7 +100,8 @@ def team_metrics(
         options: Tolerances (``distance_tolerance`` m, ``angle_tolerance``
             rad) and ``big_loss`` (frames).
     """
-    values = np.empty((*graphs.follows.shape, 5))
+    b, n = graphs.follows.shape
+    values = np.empty((b, n, 5))
     formation_errors(
         np.ascontiguousarray(positions),
         np.ascontiguousarray(headings),
@@ -111,17 +112,26 @@ def team_metrics(
         graphs.desired,
         values,
     )
-    follows = graphs.follows
-    distance_error = values[..., 1]
-    angle_error = values[..., 2]
-    in_loss = (frames_lost > options.big_loss) & follows
+    within = np.empty((b, n, 2), dtype=np.bool_)
+    connected = np.empty(b, dtype=np.bool_)
+    formation_flags(
+        values,
+        frames_lost,
+        graphs.follows,
+        graphs.legal,
+        int(options.big_loss),
+        float(options.distance_tolerance),
+        float(options.angle_tolerance),
+        within,
+        connected,
+    )
     return TeamMetrics(
         position_error_m=values[..., 0],
-        distance_error_m=distance_error,
-        angle_error_rad=angle_error,
-        in_distance=distance_error <= options.distance_tolerance,
-        in_angle=angle_error <= options.angle_tolerance,
+        distance_error_m=values[..., 1],
+        angle_error_rad=values[..., 2],
+        in_distance=within[..., 0],
+        in_angle=within[..., 1],
         leader_offset_m=values[..., 3:5],
-        connected=graphs.legal & ~in_loss.any(axis=1),
+        connected=connected,
         legal=graphs.legal.copy(),
     )

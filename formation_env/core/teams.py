@@ -34,7 +34,7 @@ from formation_env.core.leaders import LeaderPaths
 from formation_env.core.measures import TeamMetrics, team_metrics
 from formation_env.envs.options import EnvOptions
 from formation_env.errors import ScenarioError
-from formation_env.kernels.drive import move_pans
+from formation_env.kernels.drive import move_pans, split_commands
 from formation_env.kernels.sensing import sense_all
 from formation_env.kernels.steps import count_losses, draw_noise
 from formation_env.world.batch_physics import BatchWorld
@@ -119,7 +119,7 @@ class TeamBatch:
         self._built = False
         self._rng_list: Any = None
         self.world: BatchWorld
-        self.readings: Readings
+        self._readings: Readings | None = None
 
     # ------------------------------------------------------------------ reset
     def reset(
@@ -225,6 +225,10 @@ class TeamBatch:
         self._free = np.zeros((0, 0))  # no head is stuck (move_pans' "none")
         self._flags = np.zeros((b, n, 6), dtype=np.bool_)  # the last readings, as sensed
         self._values = np.full((b, n, 5), np.nan)
+        self._every_team = np.ones(b, dtype=np.bool_)
+        self._draws = np.empty((b, n))  # this step's detection draws and noise (scratch)
+        self._noise = np.empty((b, 2 * n))
+        self._no_messages = np.zeros((b, n), dtype=np.int64)
 
     # ------------------------------------------------------------------ step
     def advance(self, commands: FloatArray) -> Readings:
@@ -237,6 +241,11 @@ class TeamBatch:
                 follower unless ``options.leader_agent``). Not checked here:
                 the front ends check what users give them.
         """
+        self._advance(commands)
+        return self.readings
+
+    def _advance(self, commands: FloatArray) -> None:
+        """:meth:`advance` without building the readings (the front ends read the arrays)."""
         opts = self.options
         for channel in self.channels:
             channel.step()
@@ -244,8 +253,11 @@ class TeamBatch:
             for t, faults in enumerate(self.faults):
                 faults.step(float(self._steps[t]) * opts.dt, self._pans[t], self.graphs.sensors[t])
                 self.channels[t].set_muted(faults.muted())
-        forward = commands[:, :, 0] * self.max_speed
-        turn = commands[:, :, 1] * self.max_turn
+        b, n = self.num_teams, self.n
+        forward, turn, rates = np.empty((b, n)), np.empty((b, n)), np.empty((b, n))
+        split_commands(
+            commands, self.max_speed, self.max_turn, self.max_pan_rate, forward, turn, rates
+        )
         if not opts.leader_agent:
             self._drive_leaders(forward, turn)
         stuck = self._free
@@ -257,7 +269,7 @@ class TeamBatch:
         limits = self.graphs.limits
         move_pans(
             self._pans,
-            np.ascontiguousarray(commands[:, :, 2] * self.max_pan_rate),
+            rates,
             self.max_pan_rate,
             opts.dt,
             limits.pan_min,
@@ -269,7 +281,6 @@ class TeamBatch:
         self.world.advance(forward, turn)
         self._steps += 1
         self._sense()
-        return self.readings
 
     def _sense_rngs(self) -> Any:
         """The teams' sensing generators as a numba typed list (rebuilt after a reset)."""
@@ -303,12 +314,11 @@ class TeamBatch:
         """
         g = self.graphs
         b, n = self.num_teams, self.n
-        sensed = np.ones(b, dtype=np.bool_)
+        sensed = self._every_team
         if rows is not None and len(rows) < b:
-            sensed[:] = False
+            sensed = np.zeros(b, dtype=np.bool_)
             sensed[rows] = True
-        draws = np.empty((b, n))
-        noise = np.empty((b, 2 * n))
+        draws, noise = self._draws, self._noise
         draw_noise(self._sense_rngs(), sensed, draws, noise)
         if self.has_faults:
             self._working = np.stack([f.working(g.sensors[t]) for t, f in enumerate(self.faults)])
@@ -353,8 +363,15 @@ class TeamBatch:
             opts.big_loss,
         )
         self._flags, self._values = flags, values
-        self.readings = readings_of(flags, values)
+        self._readings = None
         self._metrics: TeamMetrics | None = None
+
+    @property
+    def readings(self) -> Readings:
+        """This step's readings of every team: ``(B, N)`` views (built when first asked)."""
+        if self._readings is None:
+            self._readings = readings_of(self._flags, self._values)
+        return self._readings
 
     # ------------------------------------------------------------ team edits
     def set_target(self, team: int, v: int, u: int, sensor: str | int | None = None) -> None:
@@ -451,8 +468,10 @@ class TeamBatch:
 
     def inbox_counts(self) -> IntArray:
         """``(B, N)`` messages waiting in each robot's inbox."""
-        counts = np.zeros((self.num_teams, self.n), dtype=np.int64)
+        counts = None
         for t, channel in enumerate(self.channels):
             if channel.waiting:
+                if counts is None:
+                    counts = np.zeros((self.num_teams, self.n), dtype=np.int64)
                 counts[t] = channel.pending_counts()
-        return counts
+        return _frozen(self._no_messages) if counts is None else counts

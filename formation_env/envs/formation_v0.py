@@ -34,6 +34,7 @@ Version History:
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar
@@ -107,7 +108,7 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
         self.observation_spaces = {a: layout.observation_space() for a in self.possible_agents}
         self.state_space = layout.state_space(len(self.possible_agents))
         self._renderer: Any = None
-        self._trail: list[FloatArray] = []
+        self._trail: deque[FloatArray] = self._new_trail()
 
     # ----------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> spaces.Box:
@@ -139,7 +140,7 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
         """
         self._core.reset([seed])
         self.agents = list(self.possible_agents)
-        self._trail = []
+        self._trail = self._new_trail()
         observations = self._observations()
         infos = self._infos(self._core.metrics.team(0))
         if self.render_mode == "human":
@@ -160,18 +161,16 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
         if not self.agents:
             raise ScenarioError("step", "the episode is over; call reset()")
         core = self._core
-        core.advance(self._commands(actions)[None])
+        core._advance(self._commands(actions)[None])
         metrics = core.metrics.team(0)
         observations = self._observations()
         rewards = dict(zip(self.agents, (-metrics.position_error_m).tolist(), strict=True))
-        done = bool(core.finished[0])
-        truncated = bool(core.truncated[0])
+        done = bool(core.leaders.done[0])
+        truncated = int(core._steps[0]) >= self.options.max_cycles
         terminations = dict.fromkeys(self.agents, done)
         truncations = dict.fromkeys(self.agents, truncated and not done)
         infos = self._infos(metrics)
-        if len(self._trail) >= self.options.trail_length:
-            self._trail.pop(0)
-        self._trail.append(core.world.positions[0].copy())
+        self._trail.append(core.world._positions[0].copy())
         if done or truncated:
             self.agents = []
         if self.render_mode == "human":
@@ -253,6 +252,10 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
         return state
 
     # -------------------------------------------------------------- internals
+    def _new_trail(self) -> deque[FloatArray]:
+        """Past positions for drawing (at least the current one)."""
+        return deque(maxlen=max(1, self.options.trail_length))
+
     def _fault_flags(self) -> list[bool]:
         faulty = {name for name, _, _ in self._core.faults[0].active_faults()}
         return [a in faulty for a in self.possible_agents]
@@ -265,6 +268,17 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
             raise ScenarioError(
                 "actions", f"unknown agent {name!r}; agents are {self.possible_agents}"
             )
+        if len(actions) == len(self.possible_agents):
+            try:  # the usual case: every agent acts, each with 3 numbers
+                command = np.array([actions[a] for a in self.possible_agents], dtype=np.float64)
+            except (ValueError, TypeError):
+                pass  # reported below, naming the agent
+            else:
+                if (
+                    command.shape == (len(self.possible_agents), 3)
+                    and (np.abs(command) <= 1.0).all()
+                ):
+                    return command
         command = np.zeros((len(self.possible_agents), 3))
         try:
             for agent, action in actions.items():
@@ -298,8 +312,8 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
         team = {
             "connected": metrics.connected,
             "legal": metrics.legal,
-            "leader": self.leader,
-            "progress": float(core.leaders.progress[0]),
+            "leader": self.possible_agents[int(core.graphs.leader[0])],
+            "progress": core.leaders.progress_of(0),
         }
         return step_infos(
             self.agents,

@@ -15,7 +15,9 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-__all__ = ["drive_rows", "limit", "move_pans"]
+from formation_env.kernels.scalar import wrap
+
+__all__ = ["drive_rows", "limit", "move_pans", "read_rows", "split_commands"]
 
 F = npt.NDArray[np.float64]
 
@@ -122,3 +124,41 @@ def move_pans(
             moved = moved if moved < high else high
             low = pan_min[b, i]
             out[b, i] = moved if moved > low else low
+
+
+@njit(cache=True)
+def split_commands(
+    commands: F, max_speed: F, max_turn: F, max_pan_rate: F, forward: F, turn: F, rates: F
+) -> None:
+    """Scale ``(B, N, 3)`` actions in [-1, 1] to each robot's limits.
+
+    Writes ``forward`` (m/s), ``turn`` (rad/s) and pan ``rates`` (rad/s),
+    each ``(B, N)``: column ``k`` of ``commands`` times the robot's maximum,
+    the one product numpy's broadcasting computes.
+    """
+    teams, n = forward.shape
+    for b in range(teams):
+        for i in range(n):
+            forward[b, i] = commands[b, i, 0] * max_speed[i]
+            turn[b, i] = commands[b, i, 1] * max_turn[i]
+            rates[b, i] = commands[b, i, 2] * max_pan_rate[i]
+
+
+@njit(cache=True)
+def read_rows(
+    got: F, n: int, position: int, angle: int, positions: F, angles: F, headings: F
+) -> None:
+    """The robots' poses from the bodies as read (``got``, ``(B, rows, stride)``).
+
+    Writes ``positions`` (``(B, N, 2)``, m), ``angles`` (``(B, N)``, the
+    bodies' unwrapped angles, rad) and ``headings`` (the angles wrapped to
+    (-pi, pi] as :func:`formation_env.world.angles.wrap_angle` wraps them).
+    """
+    teams = got.shape[0]
+    for b in range(teams):
+        for i in range(n):
+            positions[b, i, 0] = got[b, i, position]
+            positions[b, i, 1] = got[b, i, position + 1]
+            a = got[b, i, angle]
+            angles[b, i] = a
+            headings[b, i] = wrap(a)

@@ -2,7 +2,9 @@
 
 :func:`formation_errors` is what :func:`formation_env.core.measures.team_metrics`
 documents, robot by robot: errors against the ideal place relative to the
-target in the frame of the leader's heading (thesis Section 5.1). Units: m, rad.
+target in the frame of the leader's heading (thesis Section 5.1), and
+:func:`formation_flags` what follows from them (within tolerance, connected).
+Units: m, rad.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from numba import njit
 
 from formation_env.kernels.scalar import wrap
 
-__all__ = ["formation_errors"]
+__all__ = ["formation_errors", "formation_flags"]
 
 F = npt.NDArray[np.float64]
 I = npt.NDArray[np.int64]  # noqa: E741
@@ -76,3 +78,33 @@ def formation_errors(
             values[b, i, 0] = math.hypot(mx, my)
             values[b, i, 1] = abs(math.hypot(dx, dy) - desired[b, i, 0])
             values[b, i, 2] = abs(wrap(math.atan2(dy, dx) - theta - desired[b, i, 1]))
+
+
+@njit(cache=True)
+def formation_flags(
+    values: F,
+    frames_lost: I,
+    follows: B,
+    legal: B,
+    big_loss: int,
+    distance_tolerance: float,
+    angle_tolerance: float,
+    within: B,
+    connected: B,
+) -> None:
+    """Tolerance and connectivity flags from :func:`formation_errors`'s ``values``.
+
+    Writes ``within`` (``(B, N, 2)``: distance error <= ``distance_tolerance``
+    m, angle error <= ``angle_tolerance`` rad) and ``connected`` (``(B,)``:
+    the graph is ``legal`` and no follower has lost its target for more than
+    ``big_loss`` frames).
+    """
+    teams, n = follows.shape
+    for b in range(teams):
+        ok = legal[b]
+        for i in range(n):
+            within[b, i, 0] = values[b, i, 1] <= distance_tolerance
+            within[b, i, 1] = values[b, i, 2] <= angle_tolerance
+            if follows[b, i] and frames_lost[b, i] > big_loss:
+                ok = False
+        connected[b] = ok

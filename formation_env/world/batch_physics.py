@@ -28,8 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.errors import ScenarioError
-from formation_env.kernels.drive import limit
-from formation_env.world.angles import wrap_angle
+from formation_env.kernels.drive import limit, read_rows
 from formation_env.world.physics import World
 from formation_env.world.spaces import make_stepper
 
@@ -157,10 +156,13 @@ class BatchWorld:
 
     def _take(self) -> None:
         """Positions and angles from the last read."""
-        robots = self._get_rows[:, : self._n]
-        self._positions = robots[:, :, self._pp : self._pp + 2].copy()
-        self._angles = robots[:, :, self._pa].copy()
-        self._headings: FloatArray | None = None
+        b, n = len(self._worlds), self._n
+        self._positions = np.empty((b, n, 2))
+        self._angles = np.empty((b, n))
+        self._headings = np.empty((b, n))
+        read_rows(
+            self._get_rows, n, self._pp, self._pa, self._positions, self._angles, self._headings
+        )
 
     def advance(self, forward: FloatArray, turn: FloatArray) -> None:
         """Advance every team by ``dt`` seconds.
@@ -212,8 +214,6 @@ class BatchWorld:
     @property
     def headings(self) -> FloatArray:
         """``(B, N)`` headings wrapped to (-pi, pi], rad (read-only view)."""
-        if self._headings is None:
-            self._headings = wrap_angle(self._angles)
         return _frozen(self._headings)
 
     @property
