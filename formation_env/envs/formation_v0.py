@@ -52,6 +52,7 @@ from formation_env.envs.metrics import StepMetrics, step_infos
 from formation_env.envs.options import EnvOptions, resolve_options
 from formation_env.envs.snapshot import Snapshot
 from formation_env.errors import ScenarioError
+from formation_env.kernels.drive import in_unit_box
 from formation_env.scenario import Scenario
 
 __all__ = ["FormationEnv"]
@@ -274,10 +275,7 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
             except (ValueError, TypeError):
                 pass  # reported below, naming the agent
             else:
-                if (
-                    command.shape == (len(self.possible_agents), 3)
-                    and (np.abs(command) <= 1.0).all()
-                ):
+                if command.shape == (len(self.possible_agents), 3) and in_unit_box(command):
                     return command
         command = np.zeros((len(self.possible_agents), 3))
         try:
@@ -318,10 +316,10 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
         return step_infos(
             self.agents,
             self._graph.edge_names,
-            core.readings.detected[0],
-            core.frames_lost[0],
-            core.little_losses[0],
-            core.big_losses[0],
+            core._flags[0, :, 4],  # detected
+            core._frames_lost[0],
+            core._little[0],
+            core._big[0],
             faults,
             metrics,
             team,

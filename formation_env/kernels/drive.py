@@ -17,7 +17,7 @@ from numba import njit
 
 from formation_env.kernels.scalar import wrap
 
-__all__ = ["drive_rows", "limit", "move_pans", "read_rows", "split_commands"]
+__all__ = ["drive_rows", "in_unit_box", "limit", "move_pans", "read_rows", "split_commands"]
 
 F = npt.NDArray[np.float64]
 
@@ -162,3 +162,12 @@ def read_rows(
             a = got[b, i, angle]
             angles[b, i] = a
             headings[b, i] = wrap(a)
+
+
+@njit(cache=True)
+def in_unit_box(values: F) -> bool:
+    """Whether every element of ``values`` lies in [-1, 1] (False for NaN)."""
+    for x in values.flat:  # noqa: SIM110 (numba does not compile all() over a generator)
+        if not abs(x) <= 1.0:
+            return False
+    return True
