@@ -307,3 +307,14 @@ def test_a_head_stuck_beyond_its_limits_stays_at_the_nearest_limit():
 
     row = obs["Shayke"]
     assert row[layout.obs_index("pan")] == pytest.approx(row[layout.obs_index("pan_max")])
+
+
+def test_trail_length_zero_keeps_only_the_current_position() -> None:
+    env = formation_env.parallel_env("aibo-diamond", trail_length=0)
+    env.reset(seed=0)
+    actions = {a: np.zeros(3, np.float32) for a in env.agents}
+    for _ in range(3):
+        env.step(actions)
+    trails = env.snapshot().trails
+    assert trails.shape == (len(env.possible_agents), 1, 2)
+    np.testing.assert_array_equal(trails[:, 0], env.snapshot().positions)
