@@ -36,7 +36,12 @@ from formation_env.envs.options import EnvOptions
 from formation_env.errors import ScenarioError
 from formation_env.kernels.drive import move_pans, split_commands
 from formation_env.kernels.sensing import sense_all
-from formation_env.kernels.steps import count_losses, draw_noise
+from formation_env.kernels.steps import (
+    count_losses,
+    draw_noise,
+    generator_list,
+    set_generator,
+)
 from formation_env.world.batch_physics import BatchWorld
 from formation_env.world.channel import BroadcastChannel
 from formation_env.world.courses import PathFollower, arena_for
@@ -164,7 +169,7 @@ class TeamBatch:
             sense, fault, channel = episode.spawn(3)
             self._random[t] = TeamRandom(episode, sense, fault, channel)
             if self._rng_list is not None:
-                self._rng_list[t] = sense
+                set_generator(self._rng_list, t, sense)
             world = World(
                 positions=start,
                 headings=np.zeros(self.n),
@@ -285,9 +290,7 @@ class TeamBatch:
     def _sense_rngs(self) -> Any:
         """The teams' sensing generators as a numba typed list (rebuilt after a reset)."""
         if self._rng_list is None:
-            from numba.typed import List
-
-            self._rng_list = List([r.sense for r in self._random if r is not None])
+            self._rng_list = generator_list([r.sense for r in self._random if r is not None])
         return self._rng_list
 
     def __getstate__(self) -> dict[str, Any]:

@@ -13,8 +13,15 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 from numba import njit
+from numba.typed import List
 
-__all__ = ["count_losses", "draw_noise", "fill_observations"]
+__all__ = [
+    "count_losses",
+    "draw_noise",
+    "fill_observations",
+    "generator_list",
+    "set_generator",
+]
 
 F = npt.NDArray[np.float64]
 I = npt.NDArray[np.int64]  # noqa: E741
@@ -122,3 +129,32 @@ def draw_noise(rngs: Any, rows: B, draws: F, noise: F) -> None:
             draws[b, i] = rng.random()
         for i in range(noise.shape[1]):
             noise[b, i] = rng.standard_normal()
+
+
+# numba compiles a typed list's methods for each item type on first use, and
+# does not cache them: about 1.5 s per process for a list of Generators. Made
+# inside these cached kernels, the list's code is compiled once, on disk.
+@njit(cache=True)
+def _start_list(first: Any) -> Any:
+    out = List()
+    out.append(first)
+    return out
+
+
+@njit(cache=True)
+def _append(items: Any, item: Any) -> None:
+    items.append(item)
+
+
+@njit(cache=True)
+def set_generator(items: Any, index: int, generator: Any) -> None:
+    """``items[index] = generator`` in a list made by :func:`generator_list`."""
+    items[index] = generator
+
+
+def generator_list(generators: list[np.random.Generator]) -> Any:
+    """``generators`` (at least one) as the numba typed list :func:`draw_noise` reads."""
+    items = _start_list(generators[0])
+    for generator in generators[1:]:
+        _append(items, generator)
+    return items
