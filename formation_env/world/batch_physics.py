@@ -143,15 +143,17 @@ class BatchWorld:
         self._read()
 
     # ------------------------------------------------------------------ stepping
-    def _fetch(self) -> None:
-        """Read every space's bodies into ``self._get_rows``."""
+    def _fetch(self, team: int | None = None) -> None:
+        """Read every space's bodies (or team ``team``'s) into ``self._get_rows``."""
         lib, fn = self._lib, self._get_fn
-        for space, get_data, get_arr in self._calls:
+        calls = self._calls if team is None else self._calls[team : team + 1]
+        for space, get_data, get_arr in calls:
             get_arr.num = 0
             lib.cpSpaceEachBody(space, fn, get_data)
 
-    def _read(self) -> None:
-        self._fetch()
+    def _read(self, team: int | None = None) -> None:
+        """Read the bodies back (the other teams' rows are still those of their last step)."""
+        self._fetch(team)
         self._take()
 
     def _take(self) -> None:
@@ -204,7 +206,7 @@ class BatchWorld:
         self._speeds[team] = 0.0
         self._turns[team] = 0.0
         self._wire_team(team)
-        self._read()
+        self._read(team)
 
     @property
     def positions(self) -> FloatArray:
