@@ -30,7 +30,7 @@ import numpy.typing as npt
 from formation_env.errors import ScenarioError
 from formation_env.kernels.drive import limit, read_rows
 from formation_env.world.physics import World
-from formation_env.world.spaces import make_stepper
+from formation_env.world.spaces import chipmunk_functions, step_spaces
 
 __all__ = ["BatchWorld"]
 
@@ -97,10 +97,10 @@ class BatchWorld:
         batch = first._batch
         self._lib, self._batch = lib, batch
         self._get_fn = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
-        # Per team, what a read from Python needs (stepping goes through make_stepper).
+        # Per team, what a read from Python needs (stepping goes through step_spaces).
         self._calls: list[tuple[Any, Any, Any]] = [None] * b  # type: ignore[list-item]
         self._keep: list[Any] = [None] * b
-        # The same records by address, for the compiled loop (make_stepper).
+        # The same records by address, for the compiled loop (step_spaces).
         self._addresses = np.zeros((5, b), dtype=np.int64)
         for k in range(b):
             self._wire_team(k)
@@ -180,9 +180,9 @@ class BatchWorld:
         limit(f, w, self._speeds, self._turns, self._dv, self._dw, self._max_speed, self._max_turn)
         self._speeds, self._turns = f, w
         spaces, set_data, set_num, get_data, get_num = self._addresses
-        make_stepper()(
-            spaces, set_data, set_num, get_data, get_num, self._substeps, self._h,
-            self._get_rows, self._set_rows, f, w, 1.5 * self._h,
+        step_spaces(
+            chipmunk_functions(), spaces, set_data, set_num, get_data, get_num,
+            self._substeps, self._h, self._get_rows, self._set_rows, f, w, 1.5 * self._h,
             self._pa, self._pv, self._sv, self._sw,
         )  # fmt: skip
         self._take()
