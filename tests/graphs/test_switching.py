@@ -87,6 +87,19 @@ def test_shayke_switches_target_after_repeated_losses():
         assert mg.names[graph.target[s]] == expected, losses
 
 
+def test_a_reweighted_current_edge_counts_as_lost_unreported():
+    """The table alone (no robot reported) moves Shayke off Gavri once the edge costs too much."""
+    mg = monitoring_multigraph(preset("aibo-diamond"))
+    graph = control_graph(mg, "Gavri")
+    s, g = mg.names.index("Shayke"), mg.names.index("Gavri")
+    table = ImpossibleMonitoringTable()
+    for _ in range(3):
+        table = table.record_loss(s, g, 0)
+    new = reassign_targets(mg, graph, [], table)
+    assert mg.names[new.target[s]] == "Ubu"
+    assert _same(new, control_graph(table.apply(mg), "Gavri"))
+
+
 def test_leader_is_reselected_when_no_legal_graph_remains():
     omni = {
         "name": "omni",
@@ -151,6 +164,11 @@ def test_incremental_reassignment_equals_full_recomputation(scenario, data):
         except NoLegalControlGraphError:
             with pytest.raises(NoLegalControlGraphError):
                 reassign_targets(mg, graph, lost, table)
+            with pytest.raises(NoLegalControlGraphError):
+                reassign_targets(mg, graph, [], table)
             return
-    incremental = reassign_targets(mg, graph, lost, table)
+    # A robot whose current edge the table re-weighted has lost its target even
+    # when nobody reports it, so reporting nobody must give the same graph.
+    reported = lost if data.draw(st.booleans()) else []
+    incremental = reassign_targets(mg, graph, reported, table)
     assert _same(incremental, full)

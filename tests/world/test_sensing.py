@@ -168,6 +168,28 @@ def test_field_of_view_edges(pan: float, heading: float) -> None:
         assert np.isnan(outside.distance[0]) and np.isnan(outside.bearing[0])
 
 
+@pytest.mark.parametrize(("pan_deg", "target_deg"), [(-175.0, 175.0), (175.0, -175.0)])
+def test_field_of_view_wraps_across_the_back(pan_deg: float, target_deg: float) -> None:
+    """A head panned to -175 deg sees a target at +175 deg: 10 deg apart, not 350."""
+    geometry = SensorGeometry.uniform(
+        2, pan=(-math.pi, math.pi), fov=(-FOV, FOV), range_=(0.2, 1.5)
+    )
+    r = sense(
+        np.array([[0.0, 0.0], list(polar(1.0, math.radians(target_deg)))]),
+        np.zeros(2),
+        np.array([math.radians(pan_deg), 0.0]),
+        geometry,
+        np.array([1, -1]),
+        NO_WALLS,
+        np.ones(2, dtype=bool),
+        np.ones(2),
+        SURE,
+        np.random.default_rng(0),
+    )
+    assert r.in_view[0] and r.detected[0]
+    assert r.bearing[0] == pytest.approx(math.radians(target_deg))
+
+
 def test_bearing_is_relative_to_heading_and_wrapped() -> None:
     r = pair(polar(1.0, 3.0), heading=-3.0, pan=0.0)
     assert r.true_bearing[0] == pytest.approx(wrap_angle(np.array([6.0]))[0])
