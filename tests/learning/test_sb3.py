@@ -76,14 +76,22 @@ def test_ppo_policy_drives_every_robot_of_the_parallel_env(models: dict[str, Pat
     policy = load_policy(models["ppo"])
     env = ParallelTargetReassignmentEnv("aibo-diamond", **FAST_ENV)  # invalid_action="raise"
     observations, _ = env.reset(seed=5)
+    assert set(observations) == set(env.agents) and env.agents
+    steps = 0
     for _ in range(10):
         if not env.agents:
             break
-        actions = {
-            a: policy.choose(o["observation"], o["action_mask"].astype(bool))
-            for a, o in observations.items()
-        }
-        observations, *_ = env.step(actions)
+        actions = {}
+        for agent, o in observations.items():
+            mask = o["action_mask"].astype(bool)
+            actions[agent] = policy.choose(o["observation"], mask)
+            assert mask[actions[agent]], (agent, actions[agent])
+        assert set(actions) == set(env.agents)
+        observations, rewards, *_ = env.step(actions)  # "raise" on a masked slot
+        assert set(rewards) == set(actions)
+        steps += 1
+    assert steps == 10 or not env.agents
+    assert steps >= 1
 
 
 def test_policy_rejects_an_observation_of_another_shape(models: dict[str, Path]) -> None:

@@ -15,7 +15,7 @@ from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
 
 from formation_env.errors import NoLegalControlGraphError, ScenarioError
-from formation_env.graphs.switching import reassign_targets
+from formation_env.graphs.control import control_graph
 from formation_env.wrappers.reassignment import (
     CHOOSERS,
     ROBOT_FEATURES,
@@ -606,39 +606,43 @@ def test_keep_never_switches() -> None:
 
 
 @pytest.mark.parametrize("scenario", ["aibo-diamond", "stairs-9-type4"])
-def test_cost_is_algorithm_9(scenario: str) -> None:
+def test_cost_is_the_individually_optimal_edge(scenario: str) -> None:
+    """Against an independent oracle: Dijkstra from scratch on the re-weighted multi-graph.
+
+    Driven by ``cost`` itself, the graph stays individually optimal for the
+    table, so whenever the full recomputation changes nobody but the deciding
+    robot, ``cost`` must pick the full recomputation's edge for it.
+    """
     p = _process(scenario)
-    checked = 0
+    checked = switched = 0
 
     def before(process: Reassignment) -> None:
-        nonlocal checked
+        nonlocal checked, switched
         v = process.robot
         slot = choose("cost", process, np.random.default_rng())
-        try:
-            graph = reassign_targets(process.base, process.env.control_graph(), [v], process.table)
-        except NoLegalControlGraphError:
-            assert slot == process.keep
-            return
         mask = process.mask()
         assert mask[slot]
-        rows = _rows(process, process.observation())
-        legal = np.flatnonzero(mask[: process.keep])
-        if slot == process.keep:
-            assert graph.target[v] is None or not mask[graph.target[v] * process.sensors]
+        current = process.env.control_graph()
+        try:
+            full = control_graph(process.table.apply(process.base), current.leader)
+        except NoLegalControlGraphError:
+            return  # the leader changes: a decision of the whole team, not of v
+        others = [w for w in range(process.n) if w != v]
+        if any(
+            (full.target[w], full.sensor[w]) != (current.target[w], current.sensor[w])
+            for w in others
+        ):
             return
-        u, k = divmod(slot, process.sensors)
-        assert (graph.target[v], graph.sensor[v]) == (u, k)
-        # individually optimal on the re-weighted graph: the cheapest legal slot, when
-        # Algorithm 9 changed nobody else (else the others' new paths decide)
-        targets = process._targets()
-        others = [w for w in range(process.n) if w != v and graph.target[w] is not None]
-        if all(graph.target[w] == targets[w] for w in others):
-            assert rows[slot, F["path_cost"]] <= rows[legal, F["path_cost"]].min() + 1e-4
+        u, k = full.target[v], full.sensor[v]
+        assert u is not None and k is not None
+        best = int(u) * process.sensors + int(k)
+        assert slot == (best if mask[best] else process.keep)
         checked += 1
+        switched += (u, k) != (current.target[v], current.sensor[v])
 
     for seed in range(3):
-        _run(p, seed, "random", before=before)
-    assert checked >= 2
+        _run(p, seed, "cost", before=before)
+    assert checked >= 2 and switched >= 1
 
 
 def test_nearest_picks_the_nearest_legal_slot() -> None:
