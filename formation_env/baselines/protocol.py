@@ -80,7 +80,7 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -229,34 +229,52 @@ class SwitchingProtocol:
         Returns:
             The robots that must stand still this step.
         """
-        team, stats = self._team, self.stats
+        team = self._team
+        rows = [observations.get(name) for name in team.names]
+        lost = [row is not None and self._lost(row) for row in rows]
         if not self._active and not any(
-            row[_INBOX] > 0 or self._lost(row)
-            for name in team.names
-            if (row := observations.get(name)) is not None
+            lost[i] or row[_INBOX] > 0 for i, row in enumerate(rows) if row is not None
         ):
             self.idle_step(self.env.has_cycle)
             return frozenset()
-        env = self.env
-        for robot in self._order:
-            for message in env.receive(robot.name):
-                robot.handle(message)
-        for robot in self._order:
-            row = observations.get(robot.name)
-            if (
-                robot.state == MOVING
-                and robot.resumed_at != team.step
-                and row is not None
-                and self._lost(row)
-            ):
+        names = team.names
+        return frozenset(names[i] for i in self.busy_step(lost))
+
+    def busy_step(self, lost: Sequence[bool], mail: Sequence[bool] | None = None) -> list[int]:
+        """:meth:`step` of a step known to be busy, from each robot's loss flag.
+
+        For callers that already looked at every robot's observation (the
+        batched runner checks all teams at once).
+
+        Args:
+            lost: Per robot in id order, whether its lost frames pass
+                :attr:`big_loss` while it follows (what :meth:`step` reads
+                from its observation).
+            mail: Per robot, whether its inbox holds messages (``None``: read
+                every inbox). A robot flagged without mail is not asked for
+                messages: the caller vouches that its inbox is empty.
+
+        Returns:
+            The ids of the robots that must stand still this step, ascending.
+        """
+        team, stats, env, order = self._team, self.stats, self.env, self._order
+        for i, robot in enumerate(order):
+            if mail is None or mail[i]:
+                for message in env.receive(robot.name):
+                    robot.handle(message)
+        now = team.step
+        for i, robot in enumerate(order):
+            if lost[i] and robot.state == MOVING and robot.resumed_at != now:
                 edge = self._lost_edge(robot)
                 if edge is not None:
                     robot.lose(edge)
-        for robot in self._order:
-            robot.tick()
-        waiting = frozenset(r.name for r in self._order if r.state == WAITING)
-        self._active = bool(waiting) or any(r.outbox for r in self._order)
-        self._hold_leader(self.robots[env.leader].state == WAITING)
+        for robot in order:
+            # tick() does nothing to a moving robot with an empty outbox
+            if robot.state == WAITING or robot.outbox:
+                robot.tick()
+        waiting = [i for i, r in enumerate(order) if r.state == WAITING]
+        self._active = bool(waiting) or any(r.outbox for r in order)
+        self._hold_leader(bool(waiting) and self.robots[env.leader].state == WAITING)
         stats.cycle_steps += env.has_cycle
         stats.waiting_steps += len(waiting)
         busy = bool(waiting) or self._delivering()
