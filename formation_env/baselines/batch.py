@@ -19,6 +19,13 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.baselines.batch_controller import BatchFormationController
+from formation_env.baselines.batch_kernels import (
+    FLOAT_SUMS,
+    INT_SUMS,
+    TEAM_SUMS,
+    record_step,
+    scan_protocols,
+)
 from formation_env.baselines.episode import (
     EpisodeRecorder,
     EpisodeResult,
@@ -55,26 +62,26 @@ class BatchRecorder:
     def __init__(self, core: TeamBatch) -> None:
         b, n = core.num_teams, core.n
         self.core = core
-        self.steps = np.zeros(b, dtype=np.int64)
-        self.connected = np.zeros(b, dtype=np.int64)
-        self.follow_steps = np.zeros((b, n), dtype=np.int64)
-        self.position = np.zeros((b, n))
-        self.distance = np.zeros((b, n))
-        self.angle = np.zeros((b, n))
-        self.in_distance = np.zeros((b, n), dtype=np.int64)
-        self.in_angle = np.zeros((b, n), dtype=np.int64)
-        self.in_both = np.zeros((b, n), dtype=np.int64)
+        # The sums live in three arrays (one kernel call a step); the
+        # attributes below are views of their columns.
+        self._teams = np.zeros((b, len(TEAM_SUMS)), dtype=np.int64)
+        self._counts = np.zeros((b, n, len(INT_SUMS)), dtype=np.int64)
+        self._sums = np.zeros((b, n, len(FLOAT_SUMS)))
+        self.steps, self.connected = (self._teams[:, k] for k in range(len(TEAM_SUMS)))
+        counts = (self._counts[..., k] for k in range(len(INT_SUMS)))
+        self.follow_steps, self.in_distance, self.in_angle, self.in_both, self.little, self.big = (
+            counts
+        )
+        self.position, self.distance, self.angle = (
+            self._sums[..., k] for k in range(len(FLOAT_SUMS))
+        )
         self.leader_sums = np.zeros((b, n, 6))
-        self.little = np.zeros((b, n), dtype=np.int64)
-        self.big = np.zeros((b, n), dtype=np.int64)
         self._formation = np.ascontiguousarray(core.start)
 
     def record(self, running: np.ndarray) -> None:
         """Add this step of the teams where ``running`` (``(B,)`` bool) is set."""
         core = self.core
         m = core.metrics
-        self.steps += running
-        self.connected += running & m.connected
         add_leader_measures(
             np.ascontiguousarray(m.leader_offset_m),
             self._formation,
@@ -82,16 +89,11 @@ class BatchRecorder:
             running,
             self.leader_sums,
         )
-        on = running[:, None] & core.graphs.follows
-        self.follow_steps += on
-        self.position += np.where(on, m.position_error_m, 0.0)
-        self.distance += np.where(on, m.distance_error_m, 0.0)
-        self.angle += np.where(on, np.degrees(m.angle_error_rad), 0.0)
-        self.in_distance += on & m.in_distance
-        self.in_angle += on & m.in_angle
-        self.in_both += on & m.in_distance & m.in_angle
-        self.little = np.where(running[:, None], core.little_losses, self.little)
-        self.big = np.where(running[:, None], core.big_losses, self.big)
+        record_step(
+            running, m.connected, core.graphs.follows, m.position_error_m, m.distance_error_m,
+            m.angle_error_rad, m.in_distance, m.in_angle, core.little_losses, core.big_losses,
+            self._teams, self._counts, self._sums,
+        )  # fmt: skip
 
     def recorder(self, team: int) -> EpisodeRecorder:
         """Team ``team``'s sums as an :class:`EpisodeRecorder` (for its metrics)."""
@@ -226,6 +228,9 @@ class ScriptedTeams:
         self._idle = np.zeros(b, dtype=np.int64)
         self._idle_cycles = np.zeros(b, dtype=np.int64)
         self._big = np.array([p.big_loss for p in self.protocols or ()], dtype=np.int64)
+        self._lost = np.zeros((b, core.n), dtype=np.bool_)
+        self._mail = np.zeros((b, core.n), dtype=np.bool_)
+        self._busy = np.zeros(b, dtype=np.int64)
 
     def restart(self, teams: Sequence[int]) -> None:
         """Forget ``teams``' estimates and protocol state (call after resetting them)."""
@@ -265,17 +270,22 @@ class ScriptedTeams:
     def _step_protocols(self, obs: npt.NDArray[np.float32], running: npt.NDArray[np.bool_]) -> None:
         """Run the protocol of every running team with a loss, a message or a switch under way."""
         assert self.protocols is not None
-        lost = (obs[..., _FRAMES_LOST] > self._big[:, None]) & (obs[..., _HAS_TARGET] > 0.5)
-        busy = (obs[..., _INBOX] > 0).any(axis=1) | lost.any(axis=1) | self._active
-        idle = running & ~busy
-        self._idle += idle
-        self._idle_cycles += idle & self.core.graphs.cyclic
-        names, halted = self._names, self._halted
-        for t in np.flatnonzero(running & busy).tolist():
-            if self._idle[t]:
+        count = scan_protocols(
+            obs, _FRAMES_LOST, _HAS_TARGET, _INBOX, self._big, self._active, running,
+            self.core.graphs.cyclic, self._idle, self._idle_cycles, self._lost, self._mail,
+            self._busy,
+        )  # fmt: skip
+        if not count:
+            return
+        # The observations were taken just now, so their inbox sizes are the
+        # channels' (messages reach inboxes only when the core advances).
+        lost_rows, mail_rows = self._lost.tolist(), self._mail.tolist()
+        idle_counts = self._idle.tolist()
+        halted, protocols, active = self._halted, self.protocols, self._active
+        for t in self._busy[:count].tolist():
+            if idle_counts[t]:
                 self._settle(t)
-            protocol = self.protocols[t]
-            waiting = protocol.step({name: obs[t, i] for i, name in enumerate(names)})
-            self._active[t] = protocol.active
-            for name in waiting:
-                halted[t, names.index(name)] = True
+            protocol = protocols[t]
+            for i in protocol.busy_step(lost_rows[t], mail_rows[t]):
+                halted[t, i] = True
+            active[t] = protocol.active
