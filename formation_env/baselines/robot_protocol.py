@@ -22,21 +22,17 @@ from formation_env.baselines.messages import (
     GraphUpdate,
     LostEdge,
     Payload,
-    ProtocolConfig,
     Wait,
 )
-from formation_env.core.team import TeamControls
-from formation_env.errors import NoLegalControlGraphError
+from formation_env.baselines.protocol_team import Team
 from formation_env.graphs.control import ControlGraph, evaluate_control_graph
 from formation_env.graphs.switching import (
     ImpossibleMonitoringTable,
     additive_update,
-    affected_set,
-    reassign_targets,
 )
 from formation_env.world.channel import Message
 
-__all__ = ["MOVING", "WAITING", "RobotProtocol", "Team"]
+__all__ = ["MOVING", "WAITING", "RobotProtocol", "Team"]  # Team: see protocol_team
 
 MOVING, WAITING = "moving", "waiting"
 _TIMEOUT_VARIANTS = ("static", "dynamic")
@@ -62,51 +58,6 @@ class _Deferred:
     since: int
     relost: bool
     affected: frozenset[int]
-
-
-class Team:
-    """What the instances share: the env (their radio and actuators) and the bookkeeping."""
-
-    def __init__(self, env: TeamControls, config: ProtocolConfig, coordinator: str) -> None:
-        self.env = env
-        self.config = config
-        self.names: tuple[str, ...] = tuple(env.possible_agents)
-        self.index = {name: i for i, name in enumerate(self.names)}
-        self.multigraph = env.monitoring_multigraph
-        scenario = self.multigraph.scenario
-        self.sensors = [
-            {s.name: k for k, s in enumerate(scenario.robot_type(i).sensors)}
-            for i in range(len(self.names))
-        ]
-        self.coordinator = coordinator
-        self.step = 0
-        self.initiators: list[str] = []
-        self.affected: set[int] = set()
-        self.recomputed = False
-        # Algorithm 9 is a pure function of the old graph, the lost robots and
-        # the table: robots that saw the same losses compute the same graph, so
-        # the team computes each distinct recomputation once (None: no legal graph).
-        self.reassigned: dict[tuple[object, ...], ControlGraph | None] = {}
-
-    def reassign(
-        self, old: ControlGraph, robots: list[int], table: ImpossibleMonitoringTable
-    ) -> ControlGraph | None:
-        """:func:`reassign_targets` of the team's multi-graph, once per distinct input."""
-        key = (
-            old.leader,
-            tuple(old.target),
-            tuple(old.sensor),
-            tuple(robots),
-            frozenset(table.entries.items()),
-            id(table.update),
-            id(table.weight_map),
-        )
-        if key not in self.reassigned:
-            try:
-                self.reassigned[key] = reassign_targets(self.multigraph, old, robots, table)
-            except NoLegalControlGraphError:
-                self.reassigned[key] = None  # no robot can lead any more
-        return self.reassigned[key]
 
 
 class RobotProtocol:
@@ -190,13 +141,14 @@ class RobotProtocol:
         """Retransmit, and finish waiting when the variant says so."""
         team = self._team
         now, cfg = team.step, team.config
-        for key, item in list(self.outbox.items()):
-            if not item.remaining or now >= item.deadline:
-                del self.outbox[key]
-            elif now >= item.next_send:
-                to = frozenset(item.remaining)
-                team.env.broadcast(self.name, dataclasses.replace(item.payload, to=to))
-                item.next_send = now + cfg.retransmit
+        if self.outbox:
+            for key, item in list(self.outbox.items()):
+                if not item.remaining or now >= item.deadline:
+                    del self.outbox[key]
+                elif now >= item.next_send:
+                    to = frozenset(item.remaining)
+                    team.env.broadcast(self.name, dataclasses.replace(item.payload, to=to))
+                    item.next_send = now + cfg.retransmit
         if self.state != WAITING:
             return
         if self._deferred is not None:
@@ -358,13 +310,7 @@ class RobotProtocol:
         """Record the losses, recompute (Algorithms 8, 9), take the new edge; the affected set."""
         team = self._team
         old = self.graph
-        robots = sorted(team.index[s] for s in losses)
-        table = self.table
-        if team.config.variant != "static":
-            for edge in sorted(losses.values()):
-                table = table.record_loss(*edge)
-        affected = affected_set(old, robots)
-        recomputed = team.reassign(old, robots, table)
+        table, robots, affected, recomputed = team.recompute(old, self.table, losses)
         new = old if recomputed is None else recomputed  # no legal graph: keep the old one
         if new.leader != old.leader:
             affected = frozenset(range(len(team.names)))

@@ -1,0 +1,116 @@
+"""What a team's protocol instances share (see :mod:`formation_env.baselines.protocol`).
+
+:class:`Team` holds the env (the instances' radio and actuators), the
+bookkeeping of the switch under way, and the memos of the pure parts of a
+switch: Algorithms 8 and 9 and the table update depend only on the old graph,
+the table and the losses, so robots that saw the same losses compute them once
+per team.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import NamedTuple
+
+from formation_env.baselines.messages import LostEdge, ProtocolConfig
+from formation_env.core.team import TeamControls
+from formation_env.errors import NoLegalControlGraphError
+from formation_env.graphs.control import ControlGraph
+from formation_env.graphs.switching import (
+    ImpossibleMonitoringTable,
+    affected_set,
+    reassign_targets,
+)
+
+__all__ = ["Recomputed", "Team"]
+
+
+class Recomputed(NamedTuple):
+    """What a robot's switch computes from its graph, its table and the losses it knows."""
+
+    table: ImpossibleMonitoringTable
+    """The table with the losses recorded (unchanged for ``static``)."""
+    robots: list[int]
+    """The ids of the robots that lost their targets, ascending."""
+    affected: frozenset[int]
+    """Algorithm 8's affected set in the old graph."""
+    graph: ControlGraph | None
+    """Algorithm 9's new graph (``None``: no legal graph is left)."""
+
+
+class Team:
+    """What the instances share: the env (their radio and actuators) and the bookkeeping."""
+
+    def __init__(self, env: TeamControls, config: ProtocolConfig, coordinator: str) -> None:
+        self.env = env
+        self.config = config
+        self.names: tuple[str, ...] = tuple(env.possible_agents)
+        self.index = {name: i for i, name in enumerate(self.names)}
+        self.multigraph = env.monitoring_multigraph
+        scenario = self.multigraph.scenario
+        self.sensors = [
+            {s.name: k for k, s in enumerate(scenario.robot_type(i).sensors)}
+            for i in range(len(self.names))
+        ]
+        self.coordinator = coordinator
+        self.step = 0
+        self.initiators: list[str] = []
+        self.affected: set[int] = set()
+        self.recomputed = False
+        # Algorithm 9 is a pure function of the old graph, the lost robots and
+        # the table: robots that saw the same losses compute the same graph, so
+        # the team computes each distinct recomputation once (None: no legal graph).
+        self.reassigned: dict[tuple[object, ...], ControlGraph | None] = {}
+        self._recomputed: dict[
+            tuple[object, ...], tuple[ControlGraph, ImpossibleMonitoringTable, Recomputed]
+        ] = {}
+
+    def reassign(
+        self, old: ControlGraph, robots: list[int], table: ImpossibleMonitoringTable
+    ) -> ControlGraph | None:
+        """:func:`reassign_targets` of the team's multi-graph, once per distinct input."""
+        key = (
+            old.leader,
+            tuple(old.target),
+            tuple(old.sensor),
+            tuple(robots),
+            frozenset(table.entries.items()),
+            id(table.update),
+            id(table.weight_map),
+        )
+        if key not in self.reassigned:
+            try:
+                self.reassigned[key] = reassign_targets(self.multigraph, old, robots, table)
+            except NoLegalControlGraphError:
+                self.reassigned[key] = None  # no robot can lead any more
+        return self.reassigned[key]
+
+    def recompute(
+        self, old: ControlGraph, table: ImpossibleMonitoringTable, losses: Mapping[str, LostEdge]
+    ) -> Recomputed:
+        """Record ``losses`` in ``table`` and recompute from ``old`` (Algorithms 8, 9).
+
+        Memoised on the identity of ``old`` and ``table`` (the entry keeps
+        both alive, so their ids are not reused): robots that share both
+        objects and know the same losses get the same result objects, which
+        keeps them sharing after the switch. Robots with equal but distinct
+        objects still share Algorithm 9 through :meth:`reassign`.
+        """
+        edges = tuple(sorted(losses.values()))
+        robots = sorted(self.index[s] for s in losses)
+        key = (id(old), id(table), edges, tuple(robots))
+        hit = self._recomputed.get(key)
+        if hit is not None and hit[0] is old and hit[1] is table:
+            return hit[2]
+        new_table = table
+        if self.config.variant != "static":
+            for edge in edges:
+                new_table = new_table.record_loss(*edge)
+        result = Recomputed(
+            new_table,
+            robots,
+            affected_set(old, robots),
+            self.reassign(old, robots, new_table),
+        )
+        self._recomputed[key] = (old, table, result)
+        return result
