@@ -258,23 +258,31 @@ class SwitchingProtocol:
             The ids of the robots that must stand still this step, ascending.
         """
         team, stats, env, order = self._team, self.stats, self.env, self._order
-        for i, robot in enumerate(order):
-            if mail is None or mail[i]:
-                for message in env.receive(robot.name):
-                    robot.handle(message)
-        now = team.step
-        for i, robot in enumerate(order):
-            if lost[i] and robot.state == MOVING and robot.resumed_at != now:
-                edge = self._lost_edge(robot)
-                if edge is not None:
-                    robot.lose(edge)
+        if mail is None or True in mail:
+            for i, robot in enumerate(order):
+                if mail is None or mail[i]:
+                    for message in env.receive(robot.name):
+                        robot.handle(message)
+        if True in lost:
+            now = team.step
+            for i, robot in enumerate(order):
+                if lost[i] and robot.state == MOVING and robot.resumed_at != now:
+                    edge = self._lost_edge(robot)
+                    if edge is not None:
+                        robot.lose(edge)
         for robot in order:
             # tick() does nothing to a moving robot with an empty outbox
             if robot.state == WAITING or robot.outbox:
                 robot.tick()
         waiting = [i for i, r in enumerate(order) if r.state == WAITING]
-        self._active = bool(waiting) or any(r.outbox for r in order)
-        self._hold_leader(bool(waiting) and self.robots[env.leader].state == WAITING)
+        if waiting:
+            self._active = True
+            wanted = self.robots[env.leader].state == WAITING
+        else:
+            self._active = any(r.outbox for r in order)
+            wanted = False
+        if wanted != self._holding:
+            self._hold_leader(wanted)
         stats.cycle_steps += env.has_cycle
         stats.waiting_steps += len(waiting)
         busy = bool(waiting) or self._delivering()
