@@ -34,6 +34,7 @@ from formation_env.baselines.episode import (
 )
 from formation_env.baselines.policy import split_params
 from formation_env.baselines.protocol import SwitchingProtocol
+from formation_env.baselines.protocol_team import ReassignMemo
 from formation_env.core.observe import observations
 from formation_env.core.team import TeamView
 from formation_env.core.teams import TeamBatch
@@ -211,13 +212,17 @@ class ScriptedTeams:
         options = core.options
         self.core = core
         self.views = [TeamView(core, t) for t in range(core.num_teams)]
+        memo: ReassignMemo = {}  # every team's Algorithm 9 results (one multi-graph)
         self.controller = BatchFormationController(
             list(core.names), options.dt, options.dynamics, core.num_teams, **gains
         )
         self.protocols: list[SwitchingProtocol] | None = (
             None
             if policy == "fixed"
-            else [SwitchingProtocol(view, variant=policy, **config) for view in self.views]
+            else [
+                SwitchingProtocol(view, variant=policy, reassign_memo=memo, **config)
+                for view in self.views
+            ]
         )
         self._names = list(core.names)
         self._halted = np.zeros((core.num_teams, core.n), dtype=np.bool_)

@@ -92,6 +92,7 @@ from formation_env.baselines.messages import (
     ProtocolStats,
     SwitchEvent,
 )
+from formation_env.baselines.protocol_team import ReassignMemo
 from formation_env.baselines.robot_protocol import MOVING, WAITING, RobotProtocol, Team
 from formation_env.core.team import TeamControls
 from formation_env.envs import layout
@@ -119,6 +120,9 @@ class SwitchingProtocol:
     Args:
         env: The ``formation_v0`` parallel env.
         config: The protocol parameters (default :class:`ProtocolConfig`).
+        reassign_memo: A memo of Algorithm 9 to share with the protocols of
+            other teams on the same multi-graph (the batched runner gives all
+            its teams one); ``None``: this protocol's own.
         **overrides: Fields of :class:`ProtocolConfig` replacing those of ``config``.
 
     Attributes:
@@ -133,7 +137,12 @@ class SwitchingProtocol:
     """
 
     def __init__(
-        self, env: TeamControls, config: ProtocolConfig | None = None, **overrides: Any
+        self,
+        env: TeamControls,
+        config: ProtocolConfig | None = None,
+        *,
+        reassign_memo: ReassignMemo | None = None,
+        **overrides: Any,
     ) -> None:
         config = config if config is not None else ProtocolConfig()
         fields = {f.name for f in dataclasses.fields(ProtocolConfig)}
@@ -156,6 +165,7 @@ class SwitchingProtocol:
             )
         self.env = env
         self.config = config
+        self._memo = reassign_memo
         self.robots: dict[str, RobotProtocol] = {}
         self.stats = ProtocolStats()
         self.reset()
@@ -164,7 +174,7 @@ class SwitchingProtocol:
         """Start an episode; call it right after ``env.reset``."""
         env, cfg = self.env, self.config
         coordinator = cfg.coordinator if cfg.coordinator is not None else env.leader
-        self._team = Team(env, cfg, coordinator)
+        self._team = Team(env, cfg, coordinator, self._memo)
         self._big_loss = cfg.big_loss if cfg.big_loss is not None else env.options.big_loss
         graph = env.control_graph()
         table = ImpossibleMonitoringTable(

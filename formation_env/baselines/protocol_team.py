@@ -22,7 +22,12 @@ from formation_env.graphs.switching import (
     reassign_targets,
 )
 
-__all__ = ["Recomputed", "Team"]
+__all__ = ["ReassignMemo", "Recomputed", "Team"]
+
+ReassignMemo = dict[tuple[object, ...], ControlGraph | None]
+"""Algorithm 9's results by input (see :meth:`Team.reassign`); teams of one batch may share one."""
+
+_MEMO_SIZE = 4096  # entries kept before a memo starts afresh
 
 
 class Recomputed(NamedTuple):
@@ -41,7 +46,13 @@ class Recomputed(NamedTuple):
 class Team:
     """What the instances share: the env (their radio and actuators) and the bookkeeping."""
 
-    def __init__(self, env: TeamControls, config: ProtocolConfig, coordinator: str) -> None:
+    def __init__(
+        self,
+        env: TeamControls,
+        config: ProtocolConfig,
+        coordinator: str,
+        reassigned: ReassignMemo | None = None,
+    ) -> None:
         self.env = env
         self.config = config
         self.names: tuple[str, ...] = tuple(env.possible_agents)
@@ -57,10 +68,11 @@ class Team:
         self.initiators: list[str] = []
         self.affected: set[int] = set()
         self.recomputed = False
-        # Algorithm 9 is a pure function of the old graph, the lost robots and
-        # the table: robots that saw the same losses compute the same graph, so
-        # the team computes each distinct recomputation once (None: no legal graph).
-        self.reassigned: dict[tuple[object, ...], ControlGraph | None] = {}
+        # Algorithm 9 is a pure function of the multi-graph, the old graph, the
+        # lost robots and the table: robots that saw the same losses compute the
+        # same graph, so each distinct recomputation is done once (None: no legal
+        # graph), by the team or by every team sharing ``reassigned``.
+        self.reassigned: ReassignMemo = reassigned if reassigned is not None else {}
         self._recomputed: dict[
             tuple[object, ...], tuple[ControlGraph, ImpossibleMonitoringTable, Recomputed]
         ] = {}
@@ -68,22 +80,35 @@ class Team:
     def reassign(
         self, old: ControlGraph, robots: list[int], table: ImpossibleMonitoringTable
     ) -> ControlGraph | None:
-        """:func:`reassign_targets` of the team's multi-graph, once per distinct input."""
+        """:func:`reassign_targets` of the team's multi-graph, once per distinct input.
+
+        The key holds everything the function reads: the multi-graph (by
+        identity), the old graph's edges, weights, labels and scale, the lost
+        robots, and the table's entries and weight map (its update rule plays
+        no part in Algorithm 9).
+        """
         key = (
+            self.multigraph,  # compared by identity (eq=False), kept alive by the key
             old.leader,
             tuple(old.target),
             tuple(old.sensor),
+            tuple(old.weight),
+            tuple(old.path_cost),
+            tuple(old.hops),
+            old.multigraph.scale,
             tuple(robots),
             frozenset(table.entries.items()),
-            id(table.update),
-            id(table.weight_map),
+            table.weight_map,  # a function: by identity
         )
-        if key not in self.reassigned:
+        memo = self.reassigned
+        if key not in memo:
+            if len(memo) >= _MEMO_SIZE:
+                memo.clear()  # a pure function's memo: dropping it changes nothing
             try:
-                self.reassigned[key] = reassign_targets(self.multigraph, old, robots, table)
+                memo[key] = reassign_targets(self.multigraph, old, robots, table)
             except NoLegalControlGraphError:
-                self.reassigned[key] = None  # no robot can lead any more
-        return self.reassigned[key]
+                memo[key] = None  # no robot can lead any more
+        return memo[key]
 
     def recompute(
         self, old: ControlGraph, table: ImpossibleMonitoringTable, losses: Mapping[str, LostEdge]

@@ -84,3 +84,38 @@ def test_scan_protocols_finds_busy_teams_as_numpy_does() -> None:
         np.testing.assert_array_equal(mail, ref_mail)
         np.testing.assert_array_equal(idle, ref_idle)
         np.testing.assert_array_equal(idle_cycles, ref_cycles)
+
+
+def test_batched_teams_share_one_reassignment_memo_and_match_single_runs() -> None:
+    from formation_env.baselines.batch import ScriptedTeams, run_scripted_batch
+    from formation_env.baselines.run import run_scripted
+    from formation_env.core import TeamBatch
+    from formation_env.envs.options import resolve_options
+    from formation_env.world.noise import noise_model
+
+    options = resolve_options(
+        "aibo-diamond",
+        "straight-6m",
+        None,
+        60,
+        {"detection": noise_model("blob-bursts"), "big_loss": 4},
+    )
+    core = TeamBatch(options, 3)
+    core.reset([0, 1, 2])
+    teams = ScriptedTeams(core, "dynamic", {})
+    assert teams.protocols is not None
+    memos = {id(p._team.reassigned) for p in teams.protocols}
+    assert len(memos) == 1
+    seeds = [5, 1, 5]  # teams 0 and 2 see the same losses: the second computes nothing
+    batch = run_scripted_batch(
+        "dynamic", "aibo-diamond", "straight-6m", seeds, big_loss=4,
+        detection=noise_model("blob-bursts"), max_cycles=300,
+    )  # fmt: skip
+    for seed, result in zip(seeds, batch, strict=True):
+        alone = run_scripted(
+            "dynamic", "aibo-diamond", "straight-6m", big_loss=4,
+            detection=noise_model("blob-bursts"), max_cycles=300, seed=seed,
+        )  # fmt: skip
+        assert result.metrics == alone.metrics
+        assert result.events == alone.events
+    assert batch[0].events  # the protocol switched
