@@ -11,7 +11,7 @@ export OMP_NUM_THREADS := 1
 export MPLBACKEND := Agg
 export SDL_VIDEODRIVER := dummy
 
-.PHONY: install demo test lint type bench clean
+.PHONY: install demo test lint type bench mutation clean
 
 install: $(STAMP)
 
@@ -43,5 +43,11 @@ bench: install
 	$(BIN)/python benchmarks/bench_env.py
 	$(BIN)/python benchmarks/bench_vector.py
 
+# Mutation testing of the modules that decide results ([tool.mutmut] in
+# pyproject.toml); long (hours on two cores), resumable, not part of `test`.
+mutation: install
+	$(BIN)/mutmut run --max-children 2
+	$(BIN)/python .ci/mutation_score.py
+
 clean:
-	rm -rf $(VENV) $(RESULTS) .pytest_cache .mypy_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) $(RESULTS) .pytest_cache .mypy_cache .ruff_cache .hypothesis mutants
