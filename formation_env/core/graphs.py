@@ -125,8 +125,8 @@ class TeamGraphs:
 
     def set_target(self, team: int, v: int, u: int, sensor: str | int | None) -> None:
         """In ``team``, robot ``v`` follows ``u`` with ``sensor`` (default: its cheapest)."""
-        self.states[team].set_target(v, u, sensor)
-        self._sync(team)
+        if self.states[team].set_target(v, u, sensor):
+            self._sync(team)
 
     def set_leader(self, team: int, v: int) -> None:
         """In ``team``, robot ``v`` leads and follows no one."""

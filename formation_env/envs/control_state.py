@@ -83,14 +83,22 @@ class ControlState:
             raise ScenarioError(field, f"unknown agent {name!r}; agents are {self.names}")
         return self.index[name]
 
-    def set_target(self, v: int, u: int, sensor: str | int | None) -> None:
-        """Robot ``v`` follows ``u`` with ``sensor`` (default: its cheapest sensor for ``u``)."""
+    def set_target(self, v: int, u: int, sensor: str | int | None) -> bool:
+        """Robot ``v`` follows ``u`` with ``sensor`` (default: its cheapest sensor for ``u``).
+
+        Returns whether the graph changed: re-taking the current edge (as a
+        protocol does to restart a loss count) leaves everything as it was.
+        """
         if u == v:
             raise ScenarioError("target", f"{self.names[v]} cannot follow itself")
+        k = self._sensor_id(v, u, sensor)
+        if self.targets[v] == u and self.sensors[v] == k:
+            return False
         self.targets[v] = u
-        self.sensors[v] = self._sensor_id(v, u, sensor)
+        self.sensors[v] = k
         self.desired[v] = self._edge_geometry(v, u)
         self._changed()
+        return True
 
     def set_leader(self, v: int) -> None:
         """Robot ``v`` leads and follows no one."""
