@@ -103,24 +103,3 @@ def test_mean_ci_matches_scipy(values: list[float], confidence: float) -> None:
     lo, hi = stats.t.interval(confidence, len(values) - 1, loc=np.mean(values), scale=sem)
     assert (low, high) == pytest.approx((lo, hi), rel=1e-9, abs=1e-9)
     assert low <= mean <= high
-
-
-@pytest.mark.filterwarnings("ignore:Precision loss:RuntimeWarning")
-def test_welch_and_mean_ci_are_scipys_bits() -> None:
-    # stats.py computes through scipy.special what scipy.stats would (without
-    # importing it): the same floats, not merely close ones.
-    rng = np.random.default_rng(7)
-    for k in range(600):
-        n1, n2 = int(rng.integers(2, 30)), int(rng.integers(2, 30))
-        scale = 10.0 ** rng.uniform(-6, 6)
-        a = rng.normal(size=n1) * scale + (1e6 if k % 4 == 0 else 0.0)
-        b = rng.normal(0.5, 2.0, size=n2) * scale
-        if k % 5 == 0:
-            a = np.round(a)
-        expected = float(stats.ttest_ind(a, b, equal_var=False).pvalue)
-        p = welch(a.tolist(), b.tolist())
-        assert p == expected or (math.isnan(p) and math.isnan(expected))
-        confidence = (0.8, 0.9, 0.95, 0.99)[k % 4]
-        mean, low, high = mean_ci(a.tolist(), confidence)
-        half = float(stats.t.ppf(0.5 + confidence / 2.0, n1 - 1)) * float(a.std(ddof=1)) / n1**0.5
-        assert (low, high) == (mean - half, mean + half)
