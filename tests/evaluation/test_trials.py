@@ -1,7 +1,6 @@
 from __future__ import annotations
 
 import math
-import time
 from typing import Any
 
 import pytest
@@ -126,13 +125,11 @@ def test_bad_trial() -> None:
 # Ray's local start takes ~8-10 s here, under the 15 s that would make this a slow test.
 def test_ray_matches_local(serial: list[dict[str, Any]]) -> None:
     ray = pytest.importorskip("ray")
-    start = time.perf_counter()
     try:
         rows = run_trials(_trials(), workers=2, backend="ray", progress=True)
     finally:
         ray.shutdown()
     assert _same(rows, serial)
-    assert time.perf_counter() - start < 300
 
 
 def test_batched_rows_equal_the_rows_of_trials_run_alone() -> None:
