@@ -39,6 +39,10 @@ Variants (:data:`VARIANTS`):
   ``mute`` fault): after ``give_up`` steps an initiator proceeds without the
   silent robots, and after ``2 * give_up`` steps without a commit a waiting
   robot resumes unchanged. These are the only ways it can disagree.
+  A loss a robot sees while it waits (the switch's ``R`` is already final)
+  is declared as soon as it moves again, if it still follows that edge, so
+  the tables learn of every loss (losses are judged before the step's
+  messages move a robot on, on the edge it held when it was observed).
 * ``centralized``: one ``coordinator`` (default: the leader at reset) collects
   "wait" messages (retransmitted to it until it acknowledges) for ``timeout``
   steps after the first, computes the new graph from its own table and
@@ -49,7 +53,8 @@ Variants (:data:`VARIANTS`):
   coordinator's graph (a robot that missed the "wait" keeps moving until the
   graph reaches it; the switch settles once every robot acknowledged it, or
   after ``give_up`` steps, the only way it can disagree); a muted coordinator
-  leaves the team waiting ``2 * give_up`` steps.
+  leaves the team waiting ``2 * give_up`` steps. As in ``dynamic-ack``, a
+  loss seen while waiting is declared once the robot moves again.
 
 Epochs: ``dynamic-ack`` and ``centralized`` tag messages with the sender's
 epoch; copies from an earlier epoch are acknowledged (so the sender stops
@@ -166,6 +171,7 @@ class SwitchingProtocol:
         self.env = env
         self.config = config
         self._memo = reassign_memo
+        self._losses_first = config.variant in ("dynamic-ack", "centralized")
         self.robots: dict[str, RobotProtocol] = {}
         self.stats = ProtocolStats()
         self.reset()
@@ -268,18 +274,14 @@ class SwitchingProtocol:
             The ids of the robots that must stand still this step, ascending.
         """
         team, stats, env, order = self._team, self.stats, self.env, self._order
-        if mail is None or True in mail:
-            for i, robot in enumerate(order):
-                if mail is None or mail[i]:
-                    for message in env.receive(robot.name):
-                        robot.handle(message)
-        if True in lost:
-            now = team.step
-            for i, robot in enumerate(order):
-                if lost[i] and robot.state == MOVING and robot.resumed_at != now:
-                    edge = self._lost_edge(robot)
-                    if edge is not None:
-                        robot.lose(edge)
+        if self._losses_first:
+            # Ordered variants: a loss is judged on the edge the robot held when
+            # it was observed, before this step's messages move it on.
+            self._declare(lost)
+            self._read(mail)
+        else:
+            self._read(mail)
+            self._declare(lost)
         for robot in order:
             # tick() does nothing to a moving robot with an empty outbox
             if robot.state == WAITING or robot.outbox:
@@ -302,6 +304,40 @@ class SwitchingProtocol:
             self._settle()
         team.step += 1
         return waiting
+
+    def _read(self, mail: Sequence[bool] | None) -> None:
+        """Hand every robot (or the robots flagged with ``mail``) its messages."""
+        if mail is None or True in mail:
+            env = self.env
+            for i, robot in enumerate(self._order):
+                if mail is None or mail[i]:
+                    for message in env.receive(robot.name):
+                        robot.handle(message)
+
+    def _declare(self, lost: Sequence[bool]) -> None:
+        """Robots flagged ``lost`` declare their loss, or note it while they wait.
+
+        A loss seen on consecutive steps is one loss. A moving robot declares
+        it, unless it resumed this very step (the observation predates its new
+        edge); a waiting one passes a new loss to :meth:`RobotProtocol.saw_loss`.
+        """
+        if True not in lost:
+            return
+        now = self._team.step
+        for i, robot in enumerate(self._order):
+            if not lost[i]:
+                continue
+            fresh = robot.lost_at != now - 1
+            robot.lost_at = now
+            if robot.state == MOVING:
+                if robot.resumed_at != now:
+                    edge = self._lost_edge(robot)
+                    if edge is not None:
+                        robot.lose(edge)
+            elif fresh:
+                edge = self._lost_edge(robot)
+                if edge is not None:
+                    robot.saw_loss(edge)
 
     def _delivering(self) -> bool:
         """``centralized``: whether the coordinator's last graph has yet to reach some robot."""

@@ -75,6 +75,10 @@ class RobotProtocol:
         outbox: Messages it retransmits until they are acknowledged.
         resumed_at: Protocol step at which it last resumed (its observation of
             that step predates its new edge, so it declares no loss from it).
+        lost_at: Protocol step at which it was last seen lost (a loss seen
+            on consecutive steps is one loss).
+        late: ``dynamic-ack``, ``centralized``: a loss it saw while waiting,
+            declared as soon as it moves again if it still follows that edge.
     """
 
     def __init__(
@@ -87,6 +91,8 @@ class RobotProtocol:
         self.table = table
         self.state = MOVING
         self.resumed_at = -1
+        self.lost_at = -2
+        self.late: LostEdge | None = None
         self.epoch = 0
         self.pending: dict[str, LostEdge] = {}
         self.timer: int | None = None
@@ -136,6 +142,18 @@ class RobotProtocol:
             self._reliable(("wait", self.epoch), wait, set(self._others))
         else:
             self._reliable(("wait", self.epoch), wait, {team.coordinator})
+
+    def saw_loss(self, edge: LostEdge) -> None:
+        """While waiting, the robot lost its target over ``edge`` (a loss of its own).
+
+        In the ordered variants the switch under way has its final ``R``
+        already (every robot acknowledged without it), so the loss waits for
+        the next switch: :meth:`_resume` declares it then, if the robot still
+        follows over ``edge`` (a loss of an edge it no longer uses is moot).
+        The timeout variants keep Algorithm 7: a waiting robot declares nothing.
+        """
+        if self._team.config.variant in _ORDERED_VARIANTS:
+            self.late = edge
 
     def tick(self) -> None:
         """Retransmit, and finish waiting when the variant says so."""
@@ -273,6 +291,18 @@ class RobotProtocol:
         self._clear()
         self._deferred = None
         self.state = MOVING
+        late, self.late = self.late, None
+        if late is not None and self._follows(late):
+            self.lose(late)
+
+    def _follows(self, edge: LostEdge) -> bool:
+        """Whether the robot follows over ``edge`` in the env now."""
+        team = self._team
+        held = team.env.assignment[self.name]
+        return held is not None and (
+            team.index[held[0]],
+            team.sensors[self.id][held[1]],
+        ) == (edge.target, edge.sensor)
 
     def _decide(self) -> None:
         """``dynamic-ack``: every robot acknowledged (or gave up): the final ``R`` is known."""

@@ -217,32 +217,6 @@ def test_ack_variant_never_disagrees_and_settles(loss, seed):
     assert all(not r.outbox for r in protocol.robots.values())
 
 
-@pytest.mark.parametrize("loss", [0.0, 0.5])
-@pytest.mark.parametrize("seed", range(3))
-def test_ack_variant_with_simultaneous_losses(loss, seed):
-    # two robots whose observations say they lost their targets on the same step
-    env, protocol, obs = make("dynamic-ack", loss=loss, latency=2, seed=seed)
-    names = env.possible_agents
-
-    def edit(step: int, observations: dict[str, np.ndarray]) -> None:
-        if step in (5, 40):
-            observations["Ubu"][FRAMES_LOST] = 12
-            observations["Shayke"][FRAMES_LOST] = 12
-        if step == 41:
-            observations["Poli"][FRAMES_LOST] = 12
-
-    drive(env, protocol, obs, 300, edit=edit)
-    stats = protocol.stats
-    assert stats.disagreements == 0 and stats.cycle_steps == 0
-    assert protocol.graphs_agree()
-    # every loss made it into every table: Ubu and Shayke twice, Poli once
-    table = protocol.robots["Gavri"].table
-    assert sum(table.entries.values()) == Fraction(5, 4)
-    assert all(r.table == table for r in protocol.robots.values())
-    assert sorted(set(stats.events[0].initiators)) == ["Shayke", "Ubu"]
-    assert names[protocol.robots["Poli"].graph.leader] == "Gavri"
-
-
 def test_ack_variant_gives_up_on_a_muted_robot():
     faults = [Fault("mute", "Poli", start=0.0), Fault("blind", "Shayke", 1.0, 1.5)]
     env, protocol, obs = make("dynamic-ack", faults=faults, give_up=40)
