@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from scipy import stats
 
 from formation_env.errors import ScenarioError
 from formation_env.evaluation import mean_ci, welch
+from formation_env.evaluation.stats import finite
 
 floats = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False, allow_infinity=False)
 samples = st.lists(floats, min_size=2, max_size=30)
@@ -103,3 +105,19 @@ def test_mean_ci_matches_scipy(values: list[float], confidence: float) -> None:
     lo, hi = stats.t.interval(confidence, len(values) - 1, loc=np.mean(values), scale=sem)
     assert (low, high) == pytest.approx((lo, hi), rel=1e-9, abs=1e-9)
     assert low <= mean <= high
+
+
+def test_welch_nearly_equal_samples_answer_quietly() -> None:
+    # scipy warns of precision loss here; welch silences that warning (and only inside)
+    a, b = [1.0, 1.0, 1.0 + 1e-15], [1.0, 1.0 + 1e-15, 1.0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert welch(a, b) == pytest.approx(1.0)
+        with pytest.raises(RuntimeWarning, match="Precision loss"):
+            stats.ttest_ind(a, b, equal_var=False)
+
+
+def test_finite_drops_nan_and_none() -> None:
+    kept = finite([1, None, math.nan, -2.5, 0.0])
+    assert kept.dtype == np.float64 and kept.tolist() == [1.0, -2.5, 0.0]
+    assert finite([]).shape == (0,)
