@@ -111,6 +111,7 @@ def test_verdict_table_names_where_each_line_holds() -> None:
         _verdict({"formation": "triangle"}, {}, "higher"),
         _verdict({}, {"big_loss": 4}, "same"),
         _verdict({"course": "turns"}, {"big_loss": 4, "seed": 1}, "lower"),
+        _verdict({"course": "turns", "big_loss": 4}, {}, "higher"),
     ]
     assert verdict_table(found).splitlines() == [
         "| metric | where | thesis | mean a | mean b | p (Welch) | verdict | source |",
@@ -120,5 +121,7 @@ def test_verdict_table_names_where_each_line_holds() -> None:
         "| **agrees** | Fig. 5.9 |",
         "| m | big_loss = 4 | dynamic ≈ static | 2 | 1.5 | 0.25 | **agrees** | Fig. 5.9 |",
         "| m | course = turns, big_loss = 4, seed = 1 | dynamic < static | 2 | 1.5 | 0.25 "
+        "| **agrees** | Fig. 5.9 |",
+        "| m | course = turns, big_loss = 4 (total) | dynamic > static | 2 | 1.5 | 0.25 "
         "| **agrees** | Fig. 5.9 |",
     ]
