@@ -145,7 +145,13 @@ def test_static_regenerates_the_same_graph_while_the_fault_lasts():
     initial = dict(env.assignment)
     drive(env, protocol, obs, 300)
     stats = protocol.stats
-    assert stats.switches >= 10  # one every big_loss + 1 + timeout steps
+    # Derived, not fitted: the head sticks at step 10 (1.0 s); a loss is declared once
+    # big_loss = 11 frames are exceeded, the switch comes timeout = 10 steps later and
+    # settles when its last WAIT is delivered (latency 1 + 1); the re-taken edge
+    # restarts the count, so the next loss follows big_loss + 1 + timeout steps on.
+    period = 11 + 1 + 10
+    assert [e.start_step for e in stats.events] == list(range(10 + 12, 300, period))
+    assert all(e.step - e.start_step == 10 + 1 + 1 for e in stats.events)
     assert all(dict(e.assignment) == initial and e.agreed for e in stats.events)
     assert all(not r.table.entries for r in protocol.robots.values())
     assert all(same(r.graph, protocol.robots["Gavri"].graph) for r in protocol.robots.values())
@@ -380,6 +386,11 @@ def test_cycles_are_measured_and_the_ack_variant_avoids_them(variant):
         first = stats.events[0]
         assert first.assignment["Ubu"][0] == "Poli" and first.assignment["Poli"][0] == "Ubu"
         assert not first.agreed and stats.disagreements >= 1
-        assert cycles >= 10  # until their pans, still aimed at Gavri, lose each other
+        # Derived, not fitted: the cycle holds from the first switch (step 5 + timeout 10)
+        # until their pans, still aimed at Gavri, lose each other (big_loss + 1 = 12
+        # frames) and the next switch comes timeout steps later.
+        second = stats.events[1]
+        assert (first.step, second.start_step, second.step) == (15, 15 + 12, 15 + 12 + 10)
+        assert cycles == second.step - first.step
     else:
         assert cycles == 0 and stats.disagreements == 0 and protocol.graphs_agree()
