@@ -46,6 +46,7 @@ def test_mean_ci_rejects_confidence(confidence: float) -> None:
     with pytest.raises(ScenarioError) as err:
         mean_ci([1.0, 2.0], confidence=confidence)
     assert err.value.field == "confidence"
+    assert f"must be strictly between 0 and 1, got {confidence!r}" in str(err.value)
 
 
 def test_welch_by_hand() -> None:
