@@ -72,7 +72,10 @@ def test_welch_degenerate() -> None:
     assert math.isnan(welch([1.0, 2.0], [math.nan, 3.0]))
     assert math.isnan(welch([5.0, 5.0], [5.0, 5.0, 5.0]))
     assert welch([5.0, 5.0], [6.0, 6.0]) == 0.0
-    # one side constant is still a proper test
+    # one side constant is still a proper test (whatever the other side's spread)
+    assert welch([5.0, 5.0, 5.0], [4.0, 5.0, 4.5]) == pytest.approx(
+        stats.ttest_ind([5.0, 5.0, 5.0], [4.0, 5.0, 4.5], equal_var=False).pvalue
+    )
     assert welch([5.0, 5.0, 5.0], [4.0, 6.0, 7.0]) == pytest.approx(
         stats.ttest_ind([5.0, 5.0, 5.0], [4.0, 6.0, 7.0], equal_var=False).pvalue
     )
