@@ -92,7 +92,6 @@ import numpy as np
 
 from formation_env.baselines.messages import (
     VARIANTS,
-    LostEdge,
     ProtocolConfig,
     ProtocolStats,
     SwitchEvent,
@@ -228,13 +227,6 @@ class SwitchingProtocol:
     def _lost(self, row: np.ndarray) -> bool:
         return bool(row[_FRAMES_LOST] > self._big_loss and row[_HAS_TARGET] > 0.5)
 
-    def _lost_edge(self, robot: RobotProtocol) -> LostEdge | None:
-        edge = self.env.assignment[robot.name]
-        if edge is None:
-            return None
-        team = self._team
-        return LostEdge(robot.id, team.index[edge[0]], team.sensors[robot.id][edge[1]])
-
     def step(self, observations: Mapping[str, np.ndarray]) -> frozenset[str]:
         """Run every robot's instance for one env step; call it before choosing actions.
 
@@ -330,14 +322,16 @@ class SwitchingProtocol:
             fresh = robot.lost_at != now - 1
             robot.lost_at = now
             if robot.state == MOVING:
-                if robot.resumed_at != now:
-                    edge = self._lost_edge(robot)
-                    if edge is not None:
-                        robot.lose(edge)
+                if robot.resumed_at == now:
+                    continue
+                report = robot.lose
             elif fresh:
-                edge = self._lost_edge(robot)
-                if edge is not None:
-                    robot.saw_loss(edge)
+                report = robot.saw_loss
+            else:
+                continue
+            edge = self._team.held_edge(robot.id)
+            if edge is not None:
+                report(edge)
 
     def _delivering(self) -> bool:
         """``centralized``: whether the coordinator's last graph has yet to reach some robot."""

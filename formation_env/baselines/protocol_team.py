@@ -77,6 +77,13 @@ class Team:
             tuple[object, ...], tuple[ControlGraph, ImpossibleMonitoringTable, Recomputed]
         ] = {}
 
+    def held_edge(self, v: int) -> LostEdge | None:
+        """Robot ``v``'s edge in the env now, as the protocol names edges (``None``: it leads)."""
+        edge = self.env.assignment[self.names[v]]
+        if edge is None:
+            return None
+        return LostEdge(v, self.index[edge[0]], self.sensors[v][edge[1]])
+
     def reassign(
         self, old: ControlGraph, robots: list[int], table: ImpossibleMonitoringTable
     ) -> ControlGraph | None:

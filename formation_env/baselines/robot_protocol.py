@@ -292,17 +292,8 @@ class RobotProtocol:
         self._deferred = None
         self.state = MOVING
         late, self.late = self.late, None
-        if late is not None and self._follows(late):
+        if late is not None and self._team.held_edge(self.id) == late:
             self.lose(late)
-
-    def _follows(self, edge: LostEdge) -> bool:
-        """Whether the robot follows over ``edge`` in the env now."""
-        team = self._team
-        held = team.env.assignment[self.name]
-        return held is not None and (
-            team.index[held[0]],
-            team.sensors[self.id][held[1]],
-        ) == (edge.target, edge.sensor)
 
     def _decide(self) -> None:
         """``dynamic-ack``: every robot acknowledged (or gave up): the final ``R`` is known."""
