@@ -54,6 +54,7 @@ from formation_env.envs.snapshot import Snapshot
 from formation_env.errors import ScenarioError
 from formation_env.kernels.drive import in_unit_box
 from formation_env.scenario import Scenario
+from formation_env.world.sensing import DETECTED
 
 __all__ = ["FormationEnv"]
 
@@ -316,7 +317,7 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
         return step_infos(
             self.agents,
             self._graph.edge_names,
-            core._flags[0, :, 4],  # detected
+            core._flags[0, :, DETECTED],  # without building the whole Readings
             core._frames_lost[0],
             core._little[0],
             core._big[0],

@@ -22,15 +22,14 @@ import numpy as np
 
 from formation_env.errors import ScenarioError
 
+__all__ = ["finite", "mean_ci", "welch"]
+
 
 def _scipy_stats() -> Any:
     """:mod:`scipy.stats`, imported on first use: it costs about a second per process."""
     from scipy import stats
 
     return stats
-
-
-__all__ = ["finite", "mean_ci", "welch"]
 
 
 def finite(values: Iterable[float | None]) -> np.ndarray:

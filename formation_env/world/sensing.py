@@ -66,6 +66,9 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.intp]
 
+DETECTED = 4
+"""Column of :attr:`Readings.detected` in the sensing kernel's ``(B, N, 6)`` flags."""
+
 
 @dataclass(frozen=True, eq=False)
 class Readings:
@@ -304,7 +307,7 @@ def readings_of(flags: BoolArray, values: FloatArray) -> Readings:
         in_view=flags[:, :, 1],
         line_of_sight=flags[:, :, 2],
         visible=flags[:, :, 3],
-        detected=flags[:, :, 4],
+        detected=flags[:, :, DETECTED],
         detector=flags[:, :, 5],
         probability=values[:, :, 0],
         distance=values[:, :, 1],
