@@ -4,13 +4,15 @@
 team of a batch: poses and velocities (one pymunk space per team, see
 :class:`~formation_env.world.batch_physics.BatchWorld`), sensor pans, the
 control graph as arrays (target and sensor per robot, with what follows from
-them), loss counters, faults, the broadcast channel, the detectors' burst
-state, and one family of random generators per team. Sensing, losses,
-metrics and observations are computed once for the whole batch, element by
-element, so that **team b of a batch reset with seed s is bit for bit the
-team of a batch of one reset with seed s**, whatever the batch size and
-whatever the other teams do. The PettingZoo env (``formation_v0``) is the
-view of a batch of one; the vector envs are views of larger batches.
+them), loss counters, hidden-target and collision counts
+(:class:`~formation_env.core.events.EpisodeEvents`), faults, the broadcast
+channel, the detectors' burst state, and one family of random generators per
+team. Sensing, losses, metrics and observations are computed once for the
+whole batch, element by element, so that **team b of a batch reset with seed
+s is bit for bit the team of a batch of one reset with seed s**, whatever the
+batch size and whatever the other teams do. The PettingZoo env
+(``formation_v0``) is the view of a batch of one; the vector envs are views
+of larger batches.
 
 Event-driven parts stay per team and cost nothing while nothing happens:
 the channel delivers messages only when some are in flight, faults are
@@ -29,6 +31,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from formation_env.core.events import EpisodeEvents
 from formation_env.core.graphs import TeamGraphs
 from formation_env.core.leaders import LeaderPaths
 from formation_env.core.measures import TeamMetrics, team_metrics
@@ -44,6 +47,7 @@ from formation_env.kernels.steps import (
 )
 from formation_env.world.batch_physics import BatchWorld
 from formation_env.world.channel import BroadcastChannel
+from formation_env.world.contacts import ObstacleShapes
 from formation_env.world.courses import PathFollower, arena_for
 from formation_env.world.faults import FaultState
 from formation_env.world.physics import World
@@ -125,6 +129,9 @@ class TeamBatch:
         self._rng_list: Any = None
         self.world: BatchWorld
         self._readings: Readings | None = None
+        # Hidden-target steps and contacts begun, counted after every step.
+        shapes = ObstacleShapes.of(options.course.obstacles, self.arena)
+        self.events = EpisodeEvents(shapes, self.radii, b)
 
     # ------------------------------------------------------------------ reset
     def reset(
@@ -211,6 +218,7 @@ class TeamBatch:
         self._steps[idx] = 0
         self._paused[idx] = False
         self._sense(idx)
+        self.events.restart(idx, self.world._positions, self._flags)
 
     def _allocate(self) -> None:
         b, n = self.num_teams, self.n
@@ -286,6 +294,7 @@ class TeamBatch:
         self.world.advance(forward, turn)
         self._steps += 1
         self._sense()
+        self.events.step(self.world._positions, self._flags)
 
     def _sense_rngs(self) -> Any:
         """The teams' sensing generators as a numba typed list (rebuilt after a reset)."""

@@ -1,0 +1,132 @@
+"""Per-step episode events of every team in one compiled loop: hidden targets and contacts.
+
+:func:`record_events` adds, for each team, the step's *hidden targets* (a
+follower whose target is within its sensor's range and field of view but
+behind a body or an obstacle: sensing's flags ``in_range & in_view &
+~line_of_sight``) and the *contacts begun* (a robot newly touching another
+robot or an obstacle). Touching is decided from the poses alone, after the
+step, with a tolerance ``tol`` in metres:
+
+* robots ``i`` and ``j`` touch when their centres are at most
+  ``r_i + r_j + tol`` apart;
+* robot ``i`` touches obstacle ``k`` when its centre is at most
+  ``r_i + e + tol`` from one of ``k``'s edges of radius ``e`` (the half
+  thickness of a wall, 0 for a polygon's side), or lies inside ``k`` when
+  ``k`` is a solid polygon (the even-odd rule).
+
+A pair counts once per contact: when it touches now and did not at the last
+step (kept in ``touching``). The arrays are packed into few arguments: the
+call itself costs more than the loop for one team. Units: m.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+__all__ = ["record_events"]
+
+F = npt.NDArray[np.float64]
+I = npt.NDArray[np.int64]  # noqa: E741
+B = npt.NDArray[np.bool_]
+
+
+@njit(cache=True)
+def _touches(x: float, y: float, reach: float, first: int, end: int, edges: F) -> int:
+    """Where a disc at ``(x, y)`` with radius plus tolerance ``reach`` is: 1 on an edge.
+
+    ``edges[first:end]`` are one obstacle's. Returns 1 when the disc touches
+    one of them, else 2 when its centre lies inside their outline (the
+    even-odd rule), else 0.
+    """
+    inside = False
+    for e in range(first, end):
+        ax, ay = edges[e, 0], edges[e, 1]
+        ex, ey = edges[e, 2] - ax, edges[e, 3] - ay
+        px, py = x - ax, y - ay
+        length2 = ex * ex + ey * ey
+        t = 0.0
+        if length2 > 0.0:
+            t = min(1.0, max(0.0, (px * ex + py * ey) / length2))
+        dx, dy = px - t * ex, py - t * ey
+        limit = reach + edges[e, 4]
+        if dx * dx + dy * dy <= limit * limit:
+            return 1
+        if (ay > y) != (edges[e, 3] > y) and x < ax + (y - ay) * ex / ey:
+            inside = not inside
+    return 2 if inside else 0
+
+
+@njit(cache=True)
+def record_events(
+    pos: F,
+    body: F,
+    flags: B,
+    edges: F,
+    parts: I,
+    boxes: F,
+    tol: float,
+    rows: B,
+    count: bool,
+    touching: B,
+    counts: I,
+) -> None:
+    """Add this step's hidden targets and contacts begun of the teams in ``rows``.
+
+    Args:
+        pos: ``(B, N, 2)`` robot centres after the step, m.
+        body: ``(N,)`` body radii, m.
+        flags: ``(B, N, 6)`` this step's sensing flags (columns 0, 1, 2:
+            in range, in view, line of sight; a robot without a target is
+            neither in range nor in view).
+        edges: ``(E, 5)`` the obstacles' edges, obstacle by obstacle:
+            ``x0, y0, x1, y1`` and the edge's radius, m.
+        parts: ``(K, 3)`` per obstacle its first edge, its end (one past its
+            last edge) and 1 for a solid polygon (its inside touches), else 0.
+        boxes: ``(K, 4)`` ``xmin, ymin, xmax, ymax`` of each obstacle,
+            edge radii included, m.
+        tol: Gap in metres up to which two shapes count as touching.
+        rows: ``(B,)`` the teams to update; the others are left as they are.
+        count: Whether this step counts (False at a reset: only ``touching``
+            is set, from the start poses).
+        touching: ``(B, N, N + K)`` in and out: whether robot ``i`` touched
+            robot ``j > i`` (column ``j``) or obstacle ``k`` (column
+            ``N + k``) at the last step; updated in place.
+        counts: ``(B, N + 1)`` in and out: per robot the follower-steps with
+            a hidden target (columns ``0..N-1``), then the contacts begun
+            (column ``N``); updated in place when ``count``.
+    """
+    teams, n = flags.shape[0], flags.shape[1]
+    obstacles = parts.shape[0]
+    for b in range(teams):
+        if not rows[b]:
+            continue
+        begun = 0
+        for i in range(n):
+            if count and flags[b, i, 0] and flags[b, i, 1] and not flags[b, i, 2]:
+                counts[b, i] += 1
+            x, y = pos[b, i, 0], pos[b, i, 1]
+            for j in range(i + 1, n):
+                dx, dy = pos[b, j, 0] - x, pos[b, j, 1] - y
+                limit = body[i] + body[j] + tol
+                now = dx * dx + dy * dy <= limit * limit
+                if now and not touching[b, i, j]:
+                    begun += 1
+                touching[b, i, j] = now
+            reach = body[i] + tol
+            for k in range(obstacles):
+                now = not (
+                    x < boxes[k, 0] - reach
+                    or x > boxes[k, 2] + reach
+                    or y < boxes[k, 1] - reach
+                    or y > boxes[k, 3] + reach
+                )
+                if now:  # near the box: the edges decide
+                    where = _touches(x, y, reach, parts[k, 0], parts[k, 1], edges)
+                    now = where == 1 or (where == 2 and parts[k, 2] == 1)
+                if now and not touching[b, i, n + k]:
+                    begun += 1
+                touching[b, i, n + k] = now
+        if count:
+            counts[b, n] += begun
