@@ -26,7 +26,11 @@ where its current edge puts it relative to its target, in the leader's
 frame); 0 for the leader. Episodes terminate when the leader finishes the
 course and truncate after ``max_cycles`` steps. ``infos[agent]`` holds the
 robot's target and sensor, loss counters (``frames_lost``, ``little_losses``,
-``big_losses``), active faults, and the step's formation metrics.
+``big_losses``), ``hidden_target_steps`` (steps so far whose target was in
+range and in view but hidden by a body or an obstacle), active faults, and the
+step's formation metrics; ``infos[agent]["team"]`` the team's connectivity,
+leader, progress and ``collisions`` (contacts begun so far between robots or
+with obstacles and walls, see :mod:`formation_env.core.events`).
 
 Version History:
     * v0: initial release.
@@ -313,6 +317,7 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
             "legal": metrics.legal,
             "leader": self.possible_agents[int(core.graphs.leader[0])],
             "progress": core.leaders.progress_of(0),
+            "collisions": int(core.events.collisions[0]),
         }
         return step_infos(
             self.agents,
@@ -321,6 +326,7 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
             core._frames_lost[0],
             core._little[0],
             core._big[0],
+            core.events.hidden_target_steps[0],
             faults,
             metrics,
             team,

@@ -27,11 +27,17 @@ def step_infos(
     frames_lost: npt.NDArray[np.int64],
     little: npt.NDArray[np.int64],
     big: npt.NDArray[np.int64],
+    hidden: npt.NDArray[np.int64],
     faults: Mapping[str, list[tuple[str, str | None]]],
     metrics: StepMetrics,
     team: dict[str, Any],
 ) -> dict[str, dict[str, Any]]:
-    """The ``infos`` dict of a step: per agent its edge, loss counters, faults and errors."""
+    """The ``infos`` dict of a step: per agent its edge, loss counters, faults and errors.
+
+    ``hidden`` holds each robot's ``hidden_target_steps`` so far (steps whose
+    target was in range and in view but hidden); ``team`` is the one dict
+    every agent shares (``connected``, ``leader``, ``collisions`` so far, ...).
+    """
     columns = zip(
         agents,
         edges,
@@ -39,6 +45,7 @@ def step_infos(
         frames_lost.tolist(),
         little.tolist(),
         big.tolist(),
+        hidden.tolist(),
         metrics.position_error_m.tolist(),
         metrics.distance_error_m.tolist(),
         np.degrees(metrics.angle_error_rad).tolist(),
@@ -55,6 +62,7 @@ def step_infos(
             "frames_lost": lost,
             "little_losses": n_little,
             "big_losses": n_big,
+            "hidden_target_steps": n_hidden,
             "faults": faults.get(agent, []),
             "position_error_m": position,
             "distance_error_m": distance,
@@ -71,6 +79,7 @@ def step_infos(
             lost,
             n_little,
             n_big,
+            n_hidden,
             position,
             distance,
             angle,

@@ -255,6 +255,8 @@ class FormationVectorEnv:
             "frames_lost": core.frames_lost.copy(),
             "little_losses": core.little_losses.copy(),
             "big_losses": core.big_losses.copy(),
+            "hidden_target_steps": core.events.hidden_target_steps.copy(),
+            "collisions": core.events.collisions.copy(),
             "position_error_m": m.position_error_m.copy(),
             "distance_error_m": m.distance_error_m.copy(),
             "angle_error_deg": np.degrees(m.angle_error_rad),

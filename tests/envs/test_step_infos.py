@@ -32,6 +32,7 @@ def test_every_field_of_every_agent() -> None:
         np.array([0, 0, 7], dtype=np.int64),
         np.array([0, 1, 2], dtype=np.int64),
         np.array([0, 0, 3], dtype=np.int64),
+        np.array([0, 5, 4], dtype=np.int64),
         {"Shayke": [("blind", "left")]},
         _metrics(),
         team,
@@ -44,6 +45,7 @@ def test_every_field_of_every_agent() -> None:
         "frames_lost": 7,
         "little_losses": 2,
         "big_losses": 3,
+        "hidden_target_steps": 4,
         "faults": [("blind", "left")],
         "position_error_m": 0.5,
         "distance_error_m": 0.375,
@@ -61,6 +63,7 @@ def test_every_field_of_every_agent() -> None:
         [],
     )
     assert (ubu["frames_lost"], ubu["little_losses"], ubu["big_losses"]) == (0, 1, 0)
+    assert ubu["hidden_target_steps"] == 5 and type(ubu["hidden_target_steps"]) is int
     assert ubu["angle_error_deg"] == pytest.approx(90.0)
     assert (ubu["in_distance"], ubu["in_angle"], ubu["leader_offset_m"]) == (
         True,
@@ -82,6 +85,7 @@ def test_columns_of_different_lengths_are_an_error() -> None:
             ["Gavri", "Ubu", "Shayke"],
             [(None, None), ("Gavri", "front"), ("Ubu", "left")],
             np.array([False, True]),
+            np.zeros(3, dtype=np.int64),
             np.zeros(3, dtype=np.int64),
             np.zeros(3, dtype=np.int64),
             np.zeros(3, dtype=np.int64),
