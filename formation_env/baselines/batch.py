@@ -77,6 +77,9 @@ class BatchRecorder:
             self._sums[..., k] for k in range(len(FLOAT_SUMS))
         )
         self.leader_sums = np.zeros((b, n, 6))
+        # The core's episode counters as they stood at each team's last recorded step.
+        self.hidden = np.zeros((b, n), dtype=np.int64)
+        self.collisions = np.zeros(b, dtype=np.int64)
         self._formation = np.ascontiguousarray(core.start)
 
     def record(self, running: np.ndarray) -> None:
@@ -95,6 +98,9 @@ class BatchRecorder:
             m.angle_error_rad, m.in_distance, m.in_angle, core.little_losses, core.big_losses,
             self._teams, self._counts, self._sums,
         )  # fmt: skip
+        events = core.events
+        np.copyto(self.hidden, events.hidden_target_steps, where=running[:, None])
+        np.copyto(self.collisions, events.collisions, where=running)
 
     def recorder(self, team: int) -> EpisodeRecorder:
         """Team ``team``'s sums as an :class:`EpisodeRecorder` (for its metrics)."""
@@ -105,6 +111,7 @@ class BatchRecorder:
         rec = EpisodeRecorder(self.core.options.dt, formation)
         rec.steps = int(self.steps[team])
         rec.connected_steps = int(self.connected[team])
+        rec.collisions = int(self.collisions[team])
         b = team
         for i, name in enumerate(names):
             rec._robots[name] = _Sums(
@@ -120,7 +127,11 @@ class BatchRecorder:
             if s[0] > 0:
                 rec._leader[name] = _LeaderSums(int(s[0]), *(float(v) for v in s[1:]))
         rec._last = {
-            name: {"little_losses": int(self.little[b, i]), "big_losses": int(self.big[b, i])}
+            name: {
+                "little_losses": int(self.little[b, i]),
+                "big_losses": int(self.big[b, i]),
+                "hidden_target_steps": int(self.hidden[b, i]),
+            }
             for i, name in enumerate(names)
         }
         return rec

@@ -24,6 +24,12 @@ key                        unit   meaning
 ``big_losses``             count  runs longer than the big-loss threshold
 ``cycle_steps``            steps  steps in which the robots' edges held a cycle
 ``disagreements``          count  switches after which robots held different graphs
+``hidden_target_steps``    count  follower-steps whose target was within the sensor's
+                                  range and field of view but hidden by a robot's
+                                  body or an obstacle
+``collisions``             count  contacts begun between two robots or a robot and an
+                                  obstacle or wall (a contact held over steps counts
+                                  once; see :mod:`formation_env.core.events`)
 =========================  =====  ====================================================
 
 Errors and the formation percentages are over followers (the leader has no
@@ -75,6 +81,8 @@ METRIC_KEYS: tuple[str, ...] = (
     "big_losses",
     "cycle_steps",
     "disagreements",
+    "hidden_target_steps",
+    "collisions",
 )
 """The metric keys of every episode, in report order."""
 
@@ -132,12 +140,17 @@ class EpisodeRecorder:
         formation: Per robot, its formation position ``(x, y)`` in m (as
             ``env.formation_positions``): the ideal places that the measures
             against the leader use; ``None`` skips those measures.
+
+    Attributes:
+        collisions: Contacts begun so far, as the last ``infos`` counted them
+            (``infos[agent]["team"]["collisions"]``).
     """
 
     dt: float
     formation: Mapping[str, tuple[float, float]] | None = None
     steps: int = 0
     connected_steps: int = 0
+    collisions: int = 0
     finished: bool = False
     _robots: dict[str, _Sums] = field(default_factory=dict)
     _leader: dict[str, _LeaderSums] = field(default_factory=dict)
@@ -150,6 +163,7 @@ class EpisodeRecorder:
         self.steps += 1
         team = next(iter(infos.values()))["team"]
         self.connected_steps += bool(team["connected"])
+        self.collisions = int(team.get("collisions", 0))
         if self.formation is not None and "leader" in team:
             self._record_leader(infos, team["leader"])
         for name, info in infos.items():
@@ -204,10 +218,12 @@ class EpisodeRecorder:
             "big_losses": float(sum(i["big_losses"] for i in self._last.values())),
             "cycle_steps": float(getattr(protocol_stats, "cycle_steps", 0)),
             "disagreements": float(getattr(protocol_stats, "disagreements", 0)),
+            "hidden_target_steps": float(sum(_hidden(i) for i in self._last.values())),
+            "collisions": float(self.collisions),
         }
 
     def per_robot(self) -> dict[str, dict[str, float]]:
-        """Per follower: its error means, formation percentages and loss counts.
+        """Per follower: its error means, formation percentages, loss and hidden-target counts.
 
         With a ``formation``, also its :data:`LEADER_KEYS` over the steps it
         was not the leader.
@@ -219,6 +235,7 @@ class EpisodeRecorder:
                     **_summary(sums),
                     "little_losses": float(self._last[name]["little_losses"]),
                     "big_losses": float(self._last[name]["big_losses"]),
+                    "hidden_target_steps": float(_hidden(self._last[name])),
                 }
         for name, lead in self._leader.items():
             if lead.steps and name in out:
@@ -231,6 +248,11 @@ class EpisodeRecorder:
                     leader_offset_y_mm=lead.y * k,
                 )
         return out
+
+
+def _hidden(info: Mapping[str, Any]) -> int:
+    """A robot's ``hidden_target_steps`` so far (0 in infos that do not count them)."""
+    return int(info.get("hidden_target_steps", 0))
 
 
 def _pct(part: int, whole: int) -> float:

@@ -10,13 +10,15 @@ import numpy as np
 import pytest
 
 import formation_env
+from formation_env.baselines import make_policy
 from formation_env.baselines.episode import METRIC_KEYS, EpisodeRecorder, run_episode
 from formation_env.cli import main
 from formation_env.errors import ScenarioError
 from formation_env.world.config import Fault
 
 
-def _info(target, position, distance, angle, in_d, in_a, little=0, big=0, connected=True):
+def _info(target, position, distance, angle, in_d, in_a, little=0, big=0, connected=True, **counts):
+    """One agent's infos; ``counts``: further keys (``hidden_target_steps``)."""
     return {
         "target": target,
         "position_error_m": position,
@@ -26,6 +28,7 @@ def _info(target, position, distance, angle, in_d, in_a, little=0, big=0, connec
         "in_angle": in_a,
         "little_losses": little,
         "big_losses": big,
+        **counts,
         "team": {"connected": connected},
     }
 
@@ -62,6 +65,33 @@ def test_recorder_means_and_percentages_by_hand() -> None:
     assert set(per) == {"A", "B"}
     assert per["B"]["formation_pct_both"] == pytest.approx(0.0)
     assert per["A"]["formation_pct_both"] == pytest.approx(100.0)
+
+
+def test_recorder_reports_the_last_hidden_target_and_collision_counts() -> None:
+    recorder = EpisodeRecorder(dt=0.1)
+    counts = [  # cumulative, as the env reports them: (L, A, B) hidden, team collisions
+        ((0, 1, 0), 1),
+        ((0, 1, 2), 1),
+        ((0, 3, 2), 4),
+    ]
+    for hidden, collisions in counts:
+        team = {"connected": True, "collisions": collisions}  # one dict, shared by every agent
+        recorder.record(
+            {
+                name: _info(target, 0.1, 0.0, 0.0, True, True, hidden_target_steps=h)
+                | {"team": team}
+                for name, target, h in zip("LAB", (None, "L", "A"), hidden, strict=True)
+            }
+        )
+    m = recorder.metrics()
+    assert (m["hidden_target_steps"], m["collisions"]) == (5.0, 4.0)
+    assert list(m)[-2:] == ["hidden_target_steps", "collisions"] == list(METRIC_KEYS[-2:])
+    per = recorder.per_robot()
+    assert (per["A"]["hidden_target_steps"], per["B"]["hidden_target_steps"]) == (3.0, 2.0)
+    # Infos that do not count them (hand-made, older) count none.
+    bare = EpisodeRecorder(dt=0.1)
+    bare.record({"L": _info(None, 0, 0, 0, True, True), "A": _info("L", 0, 0, 0, True, True)})
+    assert (bare.metrics()["hidden_target_steps"], bare.metrics()["collisions"]) == (0.0, 0.0)
 
 
 class _Still:
@@ -168,6 +198,34 @@ def test_run_json_prints_one_object_with_every_metric(capsys) -> None:
     assert data["policy"] == "dynamic" and data["seed"] == 3 and data["steps"] == 200
     assert set(METRIC_KEYS) <= set(data["metrics"])
     assert all(v is None or math.isfinite(v) for v in data["metrics"].values())
+
+
+def test_run_json_counts_hidden_targets_and_collisions_as_the_env_reports_them(capsys) -> None:
+    args = ("stairs-9-mixed", "obstacles", 150)
+    status, out, err = _cli(
+        capsys, "run", "--scenario", args[0], "--course", args[1], "--max-cycles", str(args[2]),
+        "--seed", "1", "--json",
+    )  # fmt: skip
+    assert status == 0, err
+    data = json.loads(out)
+    # The same episode by hand: the env's counters after its last step.
+    env = formation_env.parallel_env(args[0], course=args[1], max_cycles=args[2])
+    policy = make_policy("dynamic", env)
+    observations, _ = env.reset(seed=1)
+    policy.reset()
+    while env.agents:
+        observations, *_, infos = env.step(policy.act(observations))
+    hidden = {name: info["hidden_target_steps"] for name, info in infos.items()}
+    collisions = infos["r0"]["team"]["collisions"]
+    assert sum(hidden.values()) > 0 and collisions > 0 and hidden["r0"] == 0
+    assert data["metrics"]["hidden_target_steps"] == sum(hidden.values())
+    assert data["metrics"]["collisions"] == collisions
+    assert {r: m["hidden_target_steps"] for r, m in data["per_robot"].items()} == {
+        r: h for r, h in hidden.items() if r != "r0"
+    }
+    status, out, err = _cli(capsys, "run", "--scenario", args[0], "--max-cycles", "5")
+    assert status == 0, err
+    assert "hidden_target_steps" in out and "collisions" in out  # the table's rows
 
 
 def test_run_table_and_gif(capsys, tmp_path) -> None:

@@ -162,3 +162,22 @@ def test_batched_rows_equal_the_rows_of_trials_run_alone() -> None:
         run_trial_batch(trials[2:4])
     with pytest.raises(ScenarioError, match=r"^batch_size:"):
         run_trials(trials, batch_size=0)
+
+
+def test_rows_count_hidden_targets_and_collisions_batched_as_alone() -> None:
+    from formation_env.evaluation.trials import run_trial_batch
+
+    trials = [Trial("stairs", "dynamic", "stairs-9-mixed", "obstacles", seed=s) for s in (2, 1)]
+    alone = [run_trial(t) for t in trials]
+    # Seed 2 runs longer: the batch goes on stepping seed 1's finished team.
+    assert alone[0]["steps"] > alone[1]["steps"]
+    assert _same(run_trial_batch(trials), alone)
+    for row in alone:
+        assert list(row)[len(TRIAL_COLUMNS) :][-4:] == [
+            "hidden_target_steps",
+            "collisions",
+            "finished",
+            "steps",
+        ]
+        assert row["hidden_target_steps"] > 0 and row["collisions"] > 0
+        assert row["hidden_target_steps"].is_integer() and row["collisions"].is_integer()
