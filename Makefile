@@ -46,8 +46,7 @@ bench: install
 # Mutation testing of the modules that decide results ([tool.mutmut] in
 # pyproject.toml); long (hours on two cores), resumable, not part of `test`.
 mutation: install
-	$(BIN)/mutmut run --max-children 2
-	$(BIN)/python .ci/mutation_score.py
+	$(BIN)/python .ci/mutation.py --max-children 2
 
 clean:
-	rm -rf $(VENV) $(RESULTS) .pytest_cache .mypy_cache .ruff_cache .hypothesis mutants
+	rm -rf $(VENV) $(RESULTS) .pytest_cache .mypy_cache .ruff_cache .hypothesis mutants .mutation

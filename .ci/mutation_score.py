@@ -4,7 +4,9 @@ Reads ``mutmut results --all true`` (one ``name: status`` line per mutant, the
 name starting with the module's dotted path) and prints a table: per module
 the mutants killed (by a failing test or a timeout), survived, and not
 checked (no test reaches the function, or mutmut skipped it), and the score
-killed / (killed + survived). Exit status 1 when a module scores below
+killed / (killed + survived + equivalent). A survivor listed in
+``equivalent-mutants.txt`` (beside this file) with the reason it changes no
+behaviour counts as equivalent. Exit status 1 when a module scores below
 ``--aim`` percent (default 90), so the target can gate a job.
 """
 
@@ -15,9 +17,11 @@ import re
 import subprocess
 import sys
 from collections import Counter, defaultdict
+from pathlib import Path
 
 KILLED = {"killed", "timeout"}
 SURVIVED = {"survived"}
+EQUIVALENT = Path(__file__).resolve().parent / "equivalent-mutants.txt"
 
 # A mutant's name: module path, then "x_<function>" or "xǁ<Class>ǁ<method>", then "__mutmut_<k>".
 _NAME = re.compile(r"^(?P<module>[\w.]+?)\.x[_ǁ].*__mutmut_\d+$")
@@ -34,8 +38,66 @@ def tally(lines: list[str]) -> dict[str, Counter[str]]:
     return counts
 
 
+def equivalent(path: Path = EQUIVALENT) -> dict[str, str]:
+    """The mutants listed as equivalent (no behaviour changes), with the reason given.
+
+    One ``<mutant name>: <reason>`` per line; ``#`` starts a comment.
+    """
+    found: dict[str, str] = {}
+    if path.is_file():
+        for line in path.read_text(encoding="utf-8").splitlines():
+            line = line.split("#", 1)[0].strip()
+            if line:
+                name, _, reason = line.partition(": ")
+                found[name.strip()] = reason.strip()
+    return found
+
+
+def mark_equivalent(lines: list[str], names: dict[str, str]) -> list[str]:
+    """``lines`` with the status of each surviving listed mutant replaced by ``equivalent``."""
+    out = []
+    for line in lines:
+        name, _, status = line.strip().rpartition(": ")
+        if status.strip() in SURVIVED and name in names:
+            line = f"{name}: equivalent"
+        out.append(line)
+    return out
+
+
+def print_table(counts: dict[str, Counter[str]], aim: float) -> int:
+    """Print the score per module; 1 if a module scores below ``aim`` percent, else 0.
+
+    ``score`` is killed / (killed + survived + equivalent), the share the aim
+    is judged on; ``non-eq.`` leaves the mutants listed as equivalent out.
+    Mutants no test reaches (``other``) are in neither.
+    """
+    print(
+        f"{'module':40s} {'killed':>7s} {'survived':>9s} {'equivalent':>11s} "
+        f"{'other':>6s} {'score':>7s} {'non-eq.':>8s}"
+    )
+    below = []
+    for module in sorted(counts):
+        c = counts[module]
+        killed = sum(c[s] for s in KILLED)
+        survived = sum(c[s] for s in SURVIVED)
+        same = c["equivalent"]
+        other = sum(c.values()) - killed - survived - same
+        judged = killed + survived + same
+        score = 100.0 * killed / judged if judged else float("nan")
+        non_eq = 100.0 * killed / (killed + survived) if killed + survived else float("nan")
+        print(
+            f"{module:40s} {killed:7d} {survived:9d} {same:11d} {other:6d} "
+            f"{score:6.1f}% {non_eq:7.1f}%"
+        )
+        if not score >= aim:
+            below.append(module)
+    if below:
+        print(f"below {aim:.0f}%: {', '.join(below)}")
+    return 1 if below else 0
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Print the table; 1 if a module is below the aim, 2 without results."""
+    """Print the table of mutmut's results in this directory; 1 below the aim, 2 without results."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--aim", type=float, default=90.0, help="minimum score, percent")
     args = parser.parse_args(argv)
@@ -45,24 +107,11 @@ def main(argv: list[str] | None = None) -> int:
         capture_output=True,
         text=True,
     ).stdout
-    counts = tally(out.splitlines())
+    counts = tally(mark_equivalent(out.splitlines(), equivalent()))
     if not counts:
         print("no mutmut results: run `make mutation` first", file=sys.stderr)
         return 2
-    print(f"{'module':48s} {'killed':>7s} {'survived':>9s} {'other':>6s} {'score':>7s}")
-    below = []
-    for module in sorted(counts):
-        c = counts[module]
-        killed = sum(c[s] for s in KILLED)
-        survived = sum(c[s] for s in SURVIVED)
-        other = sum(c.values()) - killed - survived
-        score = 100.0 * killed / (killed + survived) if killed + survived else float("nan")
-        print(f"{module:48s} {killed:7d} {survived:9d} {other:6d} {score:6.1f}%")
-        if not score >= args.aim:
-            below.append(module)
-    if below:
-        print(f"below {args.aim:.0f}%: {', '.join(below)}")
-    return 1 if below else 0
+    return print_table(counts, args.aim)
 
 
 if __name__ == "__main__":

@@ -29,3 +29,78 @@ def test_tally_groups_functions_and_methods_by_module() -> None:
     labels = counts["formation_env.graphs.labels"]
     assert (labels["killed"], labels["survived"], labels["timeout"]) == (1, 1, 1)
     assert counts["formation_env.envs.metrics"]["no tests"] == 1
+
+
+def _driver():  # type: ignore[no-untyped-def]
+    spec = importlib.util.spec_from_file_location("mutation", SCRIPT.with_name("mutation.py"))
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_listed_survivors_count_as_equivalent_and_lower_the_score(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    score = _module()
+    listing = tmp_path / "equivalent.txt"
+    listing.write_text(
+        "# comment line\n"
+        "formation_env.x.x_f__mutmut_2: swaps two equal constants  # trailing comment\n"
+        "formation_env.x.x_f__mutmut_3: listed but killed, so it stays killed\n"
+    )
+    names = score.equivalent(listing)
+    assert names == {
+        "formation_env.x.x_f__mutmut_2": "swaps two equal constants",
+        "formation_env.x.x_f__mutmut_3": "listed but killed, so it stays killed",
+    }
+    lines = [
+        "formation_env.x.x_f__mutmut_1: killed",
+        "formation_env.x.x_f__mutmut_2: survived",
+        "formation_env.x.x_f__mutmut_3: killed",
+        "formation_env.x.x_f__mutmut_4: survived",
+        "formation_env.x.x_f__mutmut_5: no tests",
+    ]
+    counts = score.tally(score.mark_equivalent(lines, names))
+    c = counts["formation_env.x"]
+    assert (c["killed"], c["survived"], c["equivalent"], c["no tests"]) == (2, 1, 1, 1)
+    # judged on killed / (killed + survived + equivalent) = 2 / 4
+    assert score.print_table(counts, aim=50.0) == 0
+    assert score.print_table(counts, aim=50.1) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out[1].split()[1:] == ["2", "1", "1", "1", "50.0%", "66.7%"]
+    assert out[-1] == "below 50%: formation_env.x"
+
+
+def test_group_config_replaces_only_the_mutmut_table() -> None:
+    import tomllib
+
+    pyproject = (SCRIPT.parents[1] / "pyproject.toml").read_text()
+    driver = _driver()
+    modules, tests = driver.GROUPS["graphs"]
+    patched = tomllib.loads(driver.group_config(pyproject, modules, tests))
+    original = tomllib.loads(pyproject)
+    assert patched["tool"]["mutmut"]["only_mutate"] == modules
+    assert patched["tool"]["mutmut"]["pytest_add_cli_args_test_selection"] == tests
+    assert (
+        patched["tool"]["mutmut"]["pytest_add_cli_args"]
+        == (original["tool"]["mutmut"]["pytest_add_cli_args"])
+    )
+    for key in original:
+        if key != "tool":
+            assert patched[key] == original[key]
+    assert {k: v for k, v in patched["tool"].items() if k != "mutmut"} == {
+        k: v for k, v in original["tool"].items() if k != "mutmut"
+    }
+
+
+def test_every_group_names_existing_modules_and_tests() -> None:
+    root = SCRIPT.parents[1]
+    groups = _driver().GROUPS
+    mutated = [m for modules, _ in groups.values() for m in modules]
+    assert len(mutated) == len(set(mutated))
+    import tomllib
+
+    configured = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["mutmut"]
+    assert set(mutated) == set(configured["only_mutate"])
+    for modules, tests in groups.values():
+        assert all((root / m).is_file() for m in modules)
+        assert all((root / t).exists() for t in tests)
