@@ -281,6 +281,51 @@ def test_evaluate_reports_illegal_graphs():
         evaluate_control_graph(mg, {"Shayke": ("Ubu", "eye")}, "Gavri")
 
 
+def test_evaluate_lists_every_problem_and_names_bad_fields():
+    """Each bad edge is reported on its own (the ones after it are still checked), the
+    graph says it was given, and a bad name or sensor raises naming the field."""
+    from formation_env.presets import preset
+
+    mg = monitoring_multigraph(preset("aibo-diamond"))
+    names = mg.names
+    ubu_head = mg.scenario.robot_type(names.index("Ubu")).sensors[0].name
+    # the leader's edge and an edge the multi-graph lacks come first; the rest are good
+    given = {
+        "Gavri": ("Ubu", 0),
+        "Ubu": ("Shayke", 0),
+        "Poli": ("Gavri", 0),
+        "Shayke": ("Ubu", "head"),
+    }
+    assert mg.find_edge(names.index("Ubu"), names.index("Shayke"), 0) is None
+    graph = evaluate_control_graph(mg, given, "Gavri")
+    assert graph.objective == "given"
+    assert list(graph.problems[:3]) == [
+        "the leader Gavri must not follow anyone",
+        f"Ubu cannot monitor Shayke with {ubu_head}",
+        "followers without a usable edge: Ubu",
+    ]
+    assert graph.target[names.index("Poli")] == names.index("Gavri")
+    assert graph.target[names.index("Shayke")] == names.index("Ubu")
+    ok = evaluate_control_graph(mg, {k: v for k, v in given.items() if k != "Gavri"}, "Gavri")
+    assert list(ok.problems[:2]) == [
+        f"Ubu cannot monitor Shayke with {ubu_head}",
+        "followers without a usable edge: Ubu",
+    ]
+    cases = [
+        ({"Nobody": ("Gavri", 0)}, "follower"),
+        ({"Ubu": ("Nobody", 0)}, "Ubu.target"),
+        ({4: ("Gavri", 0)}, "follower"),
+        ({"Ubu": (7, 0)}, "Ubu.target"),
+    ]
+    for assignment, field in cases:
+        with pytest.raises(ScenarioError) as info:
+            evaluate_control_graph(mg, assignment, "Gavri")
+        assert info.value.field == field
+    with pytest.raises(ScenarioError) as info:
+        evaluate_control_graph(mg, {"Shayke": ("Ubu", "eye")}, "Gavri")
+    assert str(info.value) == "Shayke.sensor: Shayke has no sensor 'eye'"
+
+
 def test_unknown_leader_is_a_scenario_error():
     from formation_env.presets import preset
 
