@@ -13,6 +13,7 @@ behaviour counts as equivalent. Exit status 1 when a module scores below
 from __future__ import annotations
 
 import argparse
+import math
 import re
 import subprocess
 import sys
@@ -24,7 +25,7 @@ SURVIVED = {"survived"}
 EQUIVALENT = Path(__file__).resolve().parent / "equivalent-mutants.txt"
 
 # A mutant's name: module path, then "x_<function>" or "xǁ<Class>ǁ<method>", then "__mutmut_<k>".
-_NAME = re.compile(r"^(?P<module>[\w.]+?)\.x[_ǁ].*__mutmut_\d+$")
+MUTANT = re.compile(r"^(?P<module>[\w.]+?)\.x[_ǁ].*__mutmut_\d+$")
 
 
 def tally(lines: list[str]) -> dict[str, Counter[str]]:
@@ -32,7 +33,7 @@ def tally(lines: list[str]) -> dict[str, Counter[str]]:
     counts: dict[str, Counter[str]] = defaultdict(Counter)
     for line in lines:
         name, _, status = line.strip().rpartition(": ")
-        match = _NAME.match(name)
+        match = MUTANT.match(name)
         if match:
             counts[match["module"]][status.strip()] += 1
     return counts
@@ -64,12 +65,23 @@ def mark_equivalent(lines: list[str], names: dict[str, str]) -> list[str]:
     return out
 
 
-def print_table(counts: dict[str, Counter[str]], aim: float) -> int:
+def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson 95% interval of a proportion ``k / n``, in percent (``(nan, nan)`` if ``n == 0``)."""
+    if n == 0:
+        return float("nan"), float("nan")
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return 100.0 * max(0.0, centre - half), 100.0 * min(1.0, centre + half)
+
+
+def print_table(counts: dict[str, Counter[str]], aim: float, interval: bool = False) -> int:
     """Print the score per module; 1 if a module scores below ``aim`` percent, else 0.
 
     ``score`` is killed / (killed + survived + equivalent), the share the aim
     is judged on; ``non-eq.`` leaves the mutants listed as equivalent out.
-    Mutants no test reaches (``other``) are in neither.
+    Mutants no test reaches (``other``) are in neither. With ``interval``
+    (the mutants are a random sample) the score's Wilson 95% interval follows.
     """
     print(
         f"{'module':40s} {'killed':>7s} {'survived':>9s} {'equivalent':>11s} "
@@ -85,10 +97,14 @@ def print_table(counts: dict[str, Counter[str]], aim: float) -> int:
         judged = killed + survived + same
         score = 100.0 * killed / judged if judged else float("nan")
         non_eq = 100.0 * killed / (killed + survived) if killed + survived else float("nan")
-        print(
+        row = (
             f"{module:40s} {killed:7d} {survived:9d} {same:11d} {other:6d} "
             f"{score:6.1f}% {non_eq:7.1f}%"
         )
+        if interval:
+            low, high = wilson(killed, judged)
+            row += f"  [{low:.1f}, {high:.1f}]"
+        print(row)
         if not score >= aim:
             below.append(module)
     if below:

@@ -104,3 +104,30 @@ def test_every_group_names_existing_modules_and_tests() -> None:
     for modules, tests in groups.values():
         assert all((root / m).is_file() for m in modules)
         assert all((root / t).exists() for t in tests)
+
+
+def test_wilson_interval_matches_scipy() -> None:
+    from scipy.stats import binomtest
+
+    wilson = _module().wilson
+    for k, n in [(0, 10), (7, 10), (10, 10), (73, 80), (1, 1)]:
+        low, high = binomtest(k, n).proportion_ci(0.95, method="wilson")
+        got = wilson(k, n)
+        assert abs(got[0] - 100 * low) < 1e-6 and abs(got[1] - 100 * high) < 1e-6, (k, n)
+    assert all(x != x for x in wilson(0, 0))
+
+
+def test_sample_is_seeded_per_module_and_keeps_small_modules_whole() -> None:
+    sample = _driver().sample
+    big = [f"formation_env.a.x_f__mutmut_{i}" for i in range(1, 51)]
+    small = [f"formation_env.b.xǁCǁm__mutmut_{i}" for i in range(1, 4)]
+    names = big + small + ["not a mutant"]
+    picked = sample(names, 10, 0)
+    assert sorted(small) == sorted(n for n in picked if ".b." in n)
+    from_big = [n for n in picked if ".a." in n]
+    assert len(from_big) == len(set(from_big)) == 10 and set(from_big) <= set(big)
+    # the same names in another order, the same sample; another seed, another sample
+    assert sorted(sample(list(reversed(names)), 10, 0)) == sorted(picked)
+    assert sorted(sample(names, 10, 1)) != sorted(picked)
+    # a module's sample does not depend on the other modules
+    assert [n for n in sample(big, 10, 0)] == from_big
