@@ -57,6 +57,7 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
             "tests/baselines/test_ack_losses.py",
             "tests/baselines/test_scripted.py",
             "tests/baselines/test_episode.py",
+            "tests/baselines/test_protocol_paths.py",
         ],
     ),
     "world": (

@@ -1,0 +1,80 @@
+"""Paths of the ordered protocol variants that ordinary runs seldom take.
+
+A robot that waits for its new target's APPLIED (its edge is *deferred*), a
+switch's message reaching such a robot, and a coordinator that found no legal
+graph left. Each state is reached through the real env, with faults, edited
+observations, or (as message loss would) dropped copies of chosen messages.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+from test_protocol import ZERO, make
+
+from formation_env.baselines.protocol import SwitchingProtocol
+from formation_env.envs import layout
+from formation_env.world.config import Fault
+
+FRAMES_LOST = layout.obs_index("frames_lost")
+
+
+def _count_declarations(protocol: SwitchingProtocol) -> dict[str, int]:
+    """Wrap every robot's ``lose`` to count the losses it declares."""
+    counts = dict.fromkeys(protocol.robots, 0)
+    for name, robot in protocol.robots.items():
+        lose = robot.lose
+
+        def counted(edge: Any, name: str = name, lose: Callable[[Any], None] = lose) -> None:
+            counts[name] += 1
+            lose(edge)
+
+        robot.lose = counted  # type: ignore[method-assign]
+    return counts
+
+
+def _run(
+    env: Any, protocol: SwitchingProtocol, obs: dict[str, np.ndarray], steps: int
+) -> list[dict[str, int]]:
+    """Drive ``steps`` steps; the env's loss count of every robot after each step."""
+    counts = []
+    for _ in range(steps):
+        protocol.step(obs)
+        obs, *_ = env.step(dict.fromkeys(env.agents, ZERO))
+        counts.append({a: int(o[FRAMES_LOST]) for a, o in obs.items()})
+    return counts
+
+
+# ------------------------------------------------------- a deferred edge re-taken
+@pytest.mark.parametrize(("variant", "blind"), [("dynamic-ack", 2.5), ("centralized", 3.0)])
+def test_a_deferred_edge_of_a_relost_robot_is_retaken_when_its_target_applied(variant, blind):
+    """In line-5-type4 r0 follows r1, which follows the leader r2; r0's only edge is to r1.
+
+    Both go blind at once and declare together. r0 keeps its edge (it has no
+    other) but must wait for r1, affected too, to take its own: r0's edge is
+    deferred until r1's APPLIED. Its own loss was part of the switch, so it then
+    re-takes the unchanged edge, which restarts the env's loss count: the blind
+    spell ends within ``big_loss`` steps of the re-take, so no second loss is
+    declared. The APPLIED is acknowledged, so r1 stops retransmitting it.
+    """
+    faults = [Fault("blind", "r0", 1.0, blind), Fault("blind", "r1", 1.0, blind)]
+    env, protocol, obs = make(variant, scenario="line-5-type4", faults=faults)
+    initial = dict(env.assignment)
+    declared = _count_declarations(protocol)
+    deferred = []
+    r0 = protocol.robots["r0"]
+    handle = r0.handle
+    r0.handle = lambda m: (deferred.append(r0._deferred is not None), handle(m))[1]  # type: ignore[method-assign]
+    counts = _run(env, protocol, obs, 80)
+    assert any(deferred)  # r0 did wait for r1's APPLIED
+    assert declared == {"r0": 1, "r1": 1, "r2": 0, "r3": 0, "r4": 0}
+    stats = protocol.stats
+    assert stats.switches == 1 and sorted(stats.events[0].initiators) == ["r0", "r1"]
+    assert dict(env.assignment) == initial  # both re-took the edges they had lost
+    peak = max(c["r0"] for c in counts)
+    assert peak > 11 and counts[-1]["r0"] == 0
+    assert protocol.graphs_agree() and not any(r.waiting for r in protocol.robots.values())
+    assert not any(r.outbox for r in protocol.robots.values()) and not protocol.active
