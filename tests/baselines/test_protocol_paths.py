@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from test_protocol import ZERO, make
 
+from formation_env.baselines.messages import Wait
 from formation_env.baselines.protocol import SwitchingProtocol
 from formation_env.envs import layout
 from formation_env.world.config import Fault
@@ -78,3 +79,26 @@ def test_a_deferred_edge_of_a_relost_robot_is_retaken_when_its_target_applied(va
     assert peak > 11 and counts[-1]["r0"] == 0
     assert protocol.graphs_agree() and not any(r.waiting for r in protocol.robots.values())
     assert not any(r.outbox for r in protocol.robots.values()) and not protocol.active
+
+
+# ------------------------------------------------------------- retransmission
+def test_an_unacknowledged_wait_is_retransmitted_every_retransmit_steps_until_give_up():
+    """Poli is muted, so it never acknowledges Shayke's WAIT: Shayke sends it to Poli
+    alone every ``retransmit`` steps after the first broadcast, until ``give_up``."""
+    faults = [Fault("mute", "Poli", start=0.0), Fault("blind", "Shayke", 1.0, 1.5)]
+    env, protocol, obs = make("dynamic-ack", faults=faults, retransmit=4, give_up=30)
+    sent: list[tuple[int, Any]] = []
+    broadcast = env.broadcast
+
+    def record(sender: str, payload: Any) -> None:
+        sent.append((protocol._team.step, payload))
+        broadcast(sender, payload)
+
+    env.broadcast = record
+    _run(env, protocol, obs, 80)
+    waits = [(step, p) for step, p in sent if isinstance(p, Wait)]
+    first = waits[0][0]
+    assert [step - first for step, _ in waits] == list(range(0, 30, 4))
+    assert all(p.sender == "Shayke" for _, p in waits)
+    assert all(p.to == frozenset({"Poli"}) for _, p in waits[1:])
+    assert protocol.stats.switches == 1 and protocol.graphs_agree()
