@@ -9,6 +9,7 @@ observations, or (as message loss would) dropped copies of chosen messages.
 from __future__ import annotations
 
 from collections.abc import Callable
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -102,3 +103,36 @@ def test_an_unacknowledged_wait_is_retransmitted_every_retransmit_steps_until_gi
     assert all(p.sender == "Shayke" for _, p in waits)
     assert all(p.to == frozenset({"Poli"}) for _, p in waits[1:])
     assert protocol.stats.switches == 1 and protocol.graphs_agree()
+
+
+# ------------------------------------------------- centralized: the whole graph
+def _heavier(weight: Fraction, entry: Fraction) -> Fraction | None:
+    """A weight map other than the default: each quarter of an entry adds the base weight."""
+    return None if entry >= 1 else weight * (1 + 4 * entry)
+
+
+def _costs(robot: Any) -> tuple[Any, ...]:
+    g = robot.graph
+    return (g.leader, g.target, g.sensor, g.weight, g.path_cost, g.hops, g.problems)
+
+
+def test_centralized_robots_hold_the_coordinators_graph_costs_and_table_whole():
+    """The robots adopt the coordinator's graph with its costs (weights and path costs on
+    the multi-graph re-weighted by the table, with the configured weight map) and its
+    table: same entries, and it weighs edges and records a loss as the coordinator's."""
+    faults = [Fault("blind", "Shayke", start=1.0, duration=10.0)]
+    env, protocol, obs = make("centralized", faults=faults, weight_map=_heavier)
+    _run(env, protocol, obs, 200)
+    assert protocol.stats.switches >= 3 and not protocol.active
+    chief = protocol.robots["Gavri"]
+    mg = env.monitoring_multigraph
+    target, sensor = chief.graph.target[3], chief.graph.sensor[3]
+    assert target is not None and sensor is not None
+    assert chief.table.entry(3, target, sensor) > 0  # Shayke's edge costs more than its base
+    assert chief.graph.weight[3] != mg.weight[mg.find_edge(3, target, sensor)]
+    weights = np.asarray(chief.table.apply(mg).weight)
+    for robot in protocol.robots.values():
+        assert _costs(robot) == _costs(chief), robot.name
+        assert robot.table == chief.table
+        assert np.array_equal(np.asarray(robot.table.apply(mg).weight), weights)
+        assert robot.table.record_loss(3, 1, 0) == chief.table.record_loss(3, 1, 0)
