@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_protocol import ZERO, make
+from test_protocol import ZERO, drive, make
 
 from formation_env.baselines.messages import Wait
 from formation_env.baselines.protocol import SwitchingProtocol
@@ -136,3 +136,32 @@ def test_centralized_robots_hold_the_coordinators_graph_costs_and_table_whole():
         assert robot.table == chief.table
         assert np.array_equal(np.asarray(robot.table.apply(mg).weight), weights)
         assert robot.table.record_loss(3, 1, 0) == chief.table.record_loss(3, 1, 0)
+
+
+# ----------------------------------------- centralized: no legal graph was left
+def test_centralized_robots_adopt_the_kept_graph_when_no_legal_graph_is_left():
+    """With a table step of 1 a loss removes the edge. r0 and r4 lose their sensors: r0,
+    whose only edge is gone, becomes the leader and r4 takes its last edge, to r3 with
+    s7; once that is gone too no robot can lead a legal graph, so the coordinator keeps
+    its graph, with an edge its table has removed. The others adopt that graph as it is
+    (not the table's re-weighted view of it, which lacks r4's edge)."""
+    faults = [Fault("dead-sensor", "r0", start=1.0), Fault("dead-sensor", "r4", start=1.0)]
+    env, protocol, obs = make(
+        "centralized", scenario="line-5-type4", faults=faults, table_step=Fraction(1)
+    )
+    chief = protocol.robots["r2"]  # the coordinator: the leader at reset
+    at_rest: list[bool] = []
+
+    def each(step: int, waiting: frozenset[str]) -> None:
+        if not waiting and not protocol.active:
+            at_rest.append(all(_costs(r) == _costs(chief) for r in protocol.robots.values()))
+
+    drive(env, protocol, obs, 85, each)
+    assert len(protocol.stats.events) >= 2 and all(e.agreed for e in protocol.stats.events)
+    assert at_rest and all(at_rest)
+    g = chief.graph
+    assert (g.leader, g.target, g.sensor[4]) == (0, (None, 0, 1, 2, 3), 6)
+    assert chief.table.entry(4, 3, 6) == 1 and chief.table.entry(0, 1, 2) == 1  # removed
+    assert env.assignment["r4"] == ("r3", "s7") and env.leader == "r0"
+    for robot in protocol.robots.values():
+        assert robot.table == chief.table and robot.graph.legal, robot.name
