@@ -4,7 +4,8 @@
 team: who follows whom (:attr:`~TeamControls.assignment`,
 :meth:`~TeamControls.set_target`, :meth:`~TeamControls.set_leader`,
 :meth:`~TeamControls.set_control_graph`), holding the leader
-(:meth:`~TeamControls.pause_leader`) and the broadcast channel
+(:meth:`~TeamControls.pause_leader`), slowing it down
+(:meth:`~TeamControls.set_leader_speed`) and the broadcast channel
 (:meth:`~TeamControls.broadcast`, :meth:`~TeamControls.receive`). The
 PettingZoo env is it for team 0 of a batch of one; :class:`TeamView` is it for
 team ``b`` of any batch, which is how the switching protocol runs on every
@@ -131,6 +132,31 @@ class TeamControls:
             raise ScenarioError("paused", f"expected True or False, got {paused!r}")
         self._require_reset("pause_leader")
         self._core.set_paused(self._team, paused)
+
+    @property
+    def leader_speed(self) -> float:
+        """Fraction of the course speed the leader drives at, in [0, 1] (1 before a reset)."""
+        return float(self._core.leader_speed[self._team]) if self._core.started else 1.0
+
+    def set_leader_speed(self, scale: float) -> None:
+        """Drive the leader at ``scale`` times its course speed, ``scale`` in [0, 1].
+
+        Both the path follower's forward speed (m/s) and turn rate (rad/s) are
+        scaled, so the leader keeps to its path, only slower (formation
+        feedback: a leader waiting for its followers). ``pause_leader`` still
+        holds it; a new leader inherits the scale; reset restores 1. Ignored
+        with ``leader_agent=True``.
+
+        Raises:
+            ScenarioError: ``scale`` not a number in [0, 1] (field ``scale``),
+                or no reset yet.
+        """
+        if isinstance(scale, bool) or not isinstance(scale, int | float):
+            raise ScenarioError("scale", f"expected a number in [0, 1], got {scale!r}")
+        if not 0.0 <= scale <= 1.0:  # False for NaN too
+            raise ScenarioError("scale", f"must lie in [0, 1], got {scale!r}")
+        self._require_reset("set_leader_speed")
+        self._core.set_leader_speed(self._team, float(scale))
 
     def broadcast(self, agent: str, payload: Any) -> None:
         """Send ``payload`` from ``agent`` to every other robot over the simulated channel."""

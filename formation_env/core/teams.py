@@ -217,6 +217,7 @@ class TeamBatch:
         self._detector[idx] = True
         self._steps[idx] = 0
         self._paused[idx] = False
+        self._speed_scale[idx] = 1.0
         self._sense(idx)
         self.events.restart(idx, self.world._positions, self._flags)
 
@@ -234,6 +235,7 @@ class TeamBatch:
         self._detector = np.ones((b, n, n), dtype=np.bool_)  # (observer, target): fired last frame
         self._steps = np.zeros(b, dtype=np.int64)
         self._paused = np.zeros(b, dtype=np.bool_)
+        self._speed_scale = np.ones(b)  # fraction of the course speed each leader drives at
         self._working = np.ones((b, n), dtype=np.bool_)
         self._free = np.zeros((0, 0))  # no head is stuck (move_pans' "none")
         self._flags = np.zeros((b, n, 6), dtype=np.bool_)  # the last readings, as sensed
@@ -317,6 +319,10 @@ class TeamBatch:
             forward,
             turn,
         )
+        if (self._speed_scale != 1.0).any():  # both scaled: the path's curvature is kept
+            rows = np.arange(self.num_teams)
+            forward[rows, self.graphs.leader] *= self._speed_scale
+            turn[rows, self.graphs.leader] *= self._speed_scale
 
     def _sense(self, rows: npt.NDArray[np.intp] | None = None) -> None:
         """Sense every team, or only the teams ``rows`` (just reset: the others keep theirs).
@@ -413,6 +419,15 @@ class TeamBatch:
         """Hold team ``team``'s leader where it is (``True``) or let it drive on."""
         self._paused[team] = paused
 
+    def set_leader_speed(self, team: int, scale: float) -> None:
+        """Drive team ``team``'s leader at ``scale`` (in [0, 1]) times its course speed.
+
+        The path follower's forward speed and turn rate are both scaled, so
+        the leader keeps to the same path; a reset restores 1. Checked by
+        :meth:`~formation_env.core.team.TeamControls.set_leader_speed`.
+        """
+        self._speed_scale[team] = scale
+
     # ---------------------------------------------------------------- reading
     @property
     def metrics(self) -> TeamMetrics:
@@ -467,6 +482,11 @@ class TeamBatch:
     def paused(self) -> BoolArray:
         """``(B,)`` whether each team's leader is held."""
         return _frozen(self._paused)
+
+    @property
+    def leader_speed(self) -> FloatArray:
+        """``(B,)`` fraction of the course speed each team's leader drives at (1 after a reset)."""
+        return _frozen(self._speed_scale)
 
     @property
     def finished(self) -> BoolArray:
