@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from test_protocol import ZERO, drive, make
 
-from formation_env.baselines.messages import Wait
+from formation_env.baselines.messages import Applied, Commit, GraphUpdate, Wait
 from formation_env.baselines.protocol import SwitchingProtocol
 from formation_env.envs import layout
 from formation_env.world.config import Fault
@@ -52,7 +52,9 @@ def _run(
 
 # ------------------------------------------------------- a deferred edge re-taken
 @pytest.mark.parametrize(("variant", "blind"), [("dynamic-ack", 2.5), ("centralized", 3.0)])
-def test_a_deferred_edge_of_a_relost_robot_is_retaken_when_its_target_applied(variant, blind):
+def test_a_deferred_edge_of_a_relost_robot_is_retaken_when_its_target_applied(
+    variant: str, blind: float
+) -> None:
     """In line-5-type4 r0 follows r1, which follows the leader r2; r0's only edge is to r1.
 
     Both go blind at once and declare together. r0 keeps its edge (it has no
@@ -66,10 +68,15 @@ def test_a_deferred_edge_of_a_relost_robot_is_retaken_when_its_target_applied(va
     env, protocol, obs = make(variant, scenario="line-5-type4", faults=faults)
     initial = dict(env.assignment)
     declared = _count_declarations(protocol)
-    deferred = []
+    deferred: list[bool] = []  # per message r0 received: whether its edge was deferred
     r0 = protocol.robots["r0"]
     handle = r0.handle
-    r0.handle = lambda m: (deferred.append(r0._deferred is not None), handle(m))[1]  # type: ignore[method-assign]
+
+    def noting(message: Any) -> None:
+        deferred.append(r0._deferred is not None)
+        handle(message)
+
+    r0.handle = noting  # type: ignore[method-assign]
     counts = _run(env, protocol, obs, 80)
     assert any(deferred)  # r0 did wait for r1's APPLIED
     assert declared == {"r0": 1, "r1": 1, "r2": 0, "r3": 0, "r4": 0}
@@ -83,7 +90,7 @@ def test_a_deferred_edge_of_a_relost_robot_is_retaken_when_its_target_applied(va
 
 
 # ------------------------------------------------------------- retransmission
-def test_an_unacknowledged_wait_is_retransmitted_every_retransmit_steps_until_give_up():
+def test_an_unacknowledged_wait_is_retransmitted_every_retransmit_steps_until_give_up() -> None:
     """Poli is muted, so it never acknowledges Shayke's WAIT: Shayke sends it to Poli
     alone every ``retransmit`` steps after the first broadcast, until ``give_up``."""
     faults = [Fault("mute", "Poli", start=0.0), Fault("blind", "Shayke", 1.0, 1.5)]
@@ -116,7 +123,7 @@ def _costs(robot: Any) -> tuple[Any, ...]:
     return (g.leader, g.target, g.sensor, g.weight, g.path_cost, g.hops, g.problems)
 
 
-def test_centralized_robots_hold_the_coordinators_graph_costs_and_table_whole():
+def test_centralized_robots_hold_the_coordinators_graph_costs_and_table_whole() -> None:
     """The robots adopt the coordinator's graph with its costs (weights and path costs on
     the multi-graph re-weighted by the table, with the configured weight map) and its
     table: same entries, and it weighs edges and records a loss as the coordinator's."""
@@ -139,7 +146,7 @@ def test_centralized_robots_hold_the_coordinators_graph_costs_and_table_whole():
 
 
 # ----------------------------------------- centralized: no legal graph was left
-def test_centralized_robots_adopt_the_kept_graph_when_no_legal_graph_is_left():
+def test_centralized_robots_adopt_the_kept_graph_when_no_legal_graph_is_left() -> None:
     """With a table step of 1 a loss removes the edge. r0 and r4 lose their sensors: r0,
     whose only edge is gone, becomes the leader and r4 takes its last edge, to r3 with
     s7; once that is gone too no robot can lead a legal graph, so the coordinator keeps
@@ -165,3 +172,71 @@ def test_centralized_robots_adopt_the_kept_graph_when_no_legal_graph_is_left():
     assert env.assignment["r4"] == ("r3", "s7") and env.leader == "r0"
     for robot in protocol.robots.values():
         assert robot.table == chief.table and robot.graph.legal, robot.name
+
+
+# ---------------------------------------- the next switch reaches a deferred edge
+def _deferred_hears_the_next_switch(variant: str) -> None:
+    """Two robots of a line lose their targets together; the one that follows the other
+    (``late``, whose only edge that is) keeps its edge and defers it to its target's
+    APPLIED, and every copy
+    of that APPLIED is lost. It is still deferred when the next switch (a loss of
+    ``other``) reaches it: it first re-takes its deferred edge (its own loss was part of
+    that switch, so the env's loss count restarts: its blind spell ends within
+    ``big_loss`` steps of the re-take and it declares nothing more), then switches with
+    the others. ``centralized``: the coordinator r2 publishes the next graph once it gives
+    up on the deferred robot's acknowledgement. ``dynamic-ack``: the deferred robot got
+    the first COMMIT late (its first copies were lost), after ``other`` had declared,
+    so ``other`` gives up on its acknowledgement and commits without it."""
+    give_up = 30
+    # the leader r2 between r0 -> r1 and r3 -> r4; r0 (line), r4 (column) have one edge each
+    if variant == "centralized":  # r0 defers; the coordinator r2 drives the switches
+        scenario, late, early, other, at = "line-5-type4", "r0", "r1", "r3", 45
+    else:  # r4 defers: r3 (the smaller id) commits the first switch
+        scenario, late, early, other, at = "column-5-type4", "r4", "r3", "r1", 32
+    faults = [Fault("blind", late, 1.0, 6.0), Fault("blind", early, 1.0, 2.5)]
+    env, protocol, obs = make(variant, scenario=scenario, faults=faults, give_up=give_up)
+    initial = env.assignment[late]
+    declared = _count_declarations(protocol)
+    robot = protocol.robots[late]
+    handle = robot.handle
+    first_copy = {"graph": True}
+    heard: list[tuple[str, int, bool]] = []  # kind, epoch, deferred when it arrived
+
+    def lossy(message: Any) -> None:
+        p, step = message.payload, protocol._team.step
+        if isinstance(p, Applied):
+            return
+        if isinstance(p, GraphUpdate) and p.epoch == 1 and first_copy["graph"]:
+            first_copy["graph"] = False
+            return
+        if isinstance(p, Commit) and p.epoch == 0 and step < 40:
+            return
+        if isinstance(p, GraphUpdate | Commit):
+            heard.append((type(p).__name__, p.epoch, robot._deferred is not None))
+        handle(message)
+
+    robot.handle = lossy  # type: ignore[method-assign]
+    for step in range(110):
+        obs = {a: o.copy() for a, o in obs.items()}
+        if step == at:
+            obs[other][FRAMES_LOST] = 12
+        protocol.step(obs)
+        obs, *_ = env.step(dict.fromkeys(env.agents, ZERO))
+    kind = "GraphUpdate" if variant == "centralized" else "Commit"
+    assert (kind, 2 if variant == "centralized" else 1, True) in heard
+    assert declared == {n: int(n in (late, early, other)) for n in protocol.robots}
+    assert sorted(protocol.stats.events[0].initiators) == sorted([late, early, other])
+    assert all(e.agreed for e in protocol.stats.events) and protocol.graphs_agree()
+    tables = [r.table for r in protocol.robots.values()]
+    assert all(t == tables[0] for t in tables) and sum(tables[0].entries.values()) > 0
+    assert not any(r.waiting or r.outbox for r in protocol.robots.values())
+    assert len({r.epoch for r in protocol.robots.values()}) == 1
+    assert env.assignment[late] == initial  # it re-took the edge it had lost
+
+
+def test_centralized_a_graph_reaching_a_deferred_edge_has_it_retaken_first() -> None:
+    _deferred_hears_the_next_switch("centralized")
+
+
+def test_ack_a_commit_reaching_a_deferred_edge_has_it_retaken_first() -> None:
+    _deferred_hears_the_next_switch("dynamic-ack")
