@@ -16,12 +16,13 @@ import numpy as np
 import pytest
 from test_protocol import ZERO, drive, make
 
-from formation_env.baselines.messages import Applied, Commit, GraphUpdate, Wait
+from formation_env.baselines.messages import Applied, Commit, GraphUpdate, LostEdge, Wait
 from formation_env.baselines.protocol import SwitchingProtocol
 from formation_env.envs import layout
 from formation_env.world.config import Fault
 
 FRAMES_LOST = layout.obs_index("frames_lost")
+INBOX = layout.obs_index("inbox")
 
 
 def _count_declarations(protocol: SwitchingProtocol) -> dict[str, int]:
@@ -90,9 +91,9 @@ def test_a_deferred_edge_of_a_relost_robot_is_retaken_when_its_target_applied(
 
 
 # ------------------------------------------------------------- retransmission
-def test_an_unacknowledged_wait_is_retransmitted_every_retransmit_steps_until_give_up() -> None:
-    """Poli is muted, so it never acknowledges Shayke's WAIT: Shayke sends it to Poli
-    alone every ``retransmit`` steps after the first broadcast, until ``give_up``."""
+def _muted_poli() -> tuple[SwitchingProtocol, list[tuple[int, Any]], list[bool]]:
+    """Poli is muted (it hears everything, nobody hears it); Shayke goes blind. Every
+    payload sent with its step, and per step whether the protocol was active."""
     faults = [Fault("mute", "Poli", start=0.0), Fault("blind", "Shayke", 1.0, 1.5)]
     env, protocol, obs = make("dynamic-ack", faults=faults, retransmit=4, give_up=30)
     sent: list[tuple[int, Any]] = []
@@ -103,13 +104,39 @@ def test_an_unacknowledged_wait_is_retransmitted_every_retransmit_steps_until_gi
         broadcast(sender, payload)
 
     env.broadcast = record
-    _run(env, protocol, obs, 80)
+    active = []
+    for _ in range(110):
+        protocol.step(obs)
+        active.append(protocol.active)
+        obs, *_ = env.step(dict.fromkeys(env.agents, ZERO))
+    return protocol, sent, active
+
+
+def test_an_unacknowledged_wait_is_retransmitted_every_retransmit_steps_until_give_up() -> None:
+    """Poli never acknowledges Shayke's WAIT: Shayke sends it to Poli alone every
+    ``retransmit`` steps after the first broadcast, until ``give_up``."""
+    protocol, sent, _ = _muted_poli()
     waits = [(step, p) for step, p in sent if isinstance(p, Wait)]
     first = waits[0][0]
     assert [step - first for step, _ in waits] == list(range(0, 30, 4))
     assert all(p.sender == "Shayke" for _, p in waits)
     assert all(p.to == frozenset({"Poli"}) for _, p in waits[1:])
     assert protocol.stats.switches == 1 and protocol.graphs_agree()
+
+
+def test_a_commit_is_retransmitted_to_a_silent_robot_after_every_robot_moved_on() -> None:
+    """Poli hears Shayke's COMMIT but its acknowledgement is lost: once every robot moves
+    again, Shayke still sends the COMMIT to Poli every ``retransmit`` steps until
+    ``give_up``, and the protocol stays active (it has messages to send) until then."""
+    protocol, sent, active = _muted_poli()
+    commits = [(step, p) for step, p in sent if isinstance(p, Commit)]
+    first = commits[0][0]
+    assert [step - first for step, _ in commits] == list(range(0, 30, 4))
+    assert all(p.to == frozenset({"Poli"}) for _, p in commits[1:])
+    event = protocol.stats.events[0]
+    assert event.step < commits[-1][0]  # the robots moved on before the last copy
+    assert all(active[first : first + 30]) and not any(active[first + 31 :])
+    assert protocol.graphs_agree() and not any(r.waiting for r in protocol.robots.values())
 
 
 # ------------------------------------------------- centralized: the whole graph
@@ -240,3 +267,24 @@ def test_centralized_a_graph_reaching_a_deferred_edge_has_it_retaken_first() -> 
 
 def test_ack_a_commit_reaching_a_deferred_edge_has_it_retaken_first() -> None:
     _deferred_hears_the_next_switch("dynamic-ack")
+
+
+# ------------------------------------------------------------------ busy steps
+@pytest.mark.parametrize("variant", ["dynamic", "dynamic-ack"])
+def test_a_busy_step_asks_only_the_robots_flagged_with_mail(variant: str) -> None:
+    """``busy_step``'s caller vouches for the inboxes it flags empty: those robots are
+    not asked for messages, which wait in their inboxes for a step that reads them."""
+    env, protocol, obs = make(variant)
+    others = frozenset({"Gavri", "Ubu", "Poli"})
+    env.broadcast("Shayke", Wait(0, "Shayke", LostEdge(3, 0, 0), others))
+    for _ in range(5):
+        obs, *_ = env.step(dict.fromkeys(env.agents, ZERO))
+        if obs["Gavri"][INBOX] > 0:
+            break
+    assert all(obs[name][INBOX] > 0 for name in others)
+    none = [False] * 4
+    assert protocol.busy_step(none, none) == []  # nobody read the WAIT
+    assert not any(r.waiting or r.pending for r in protocol.robots.values())
+    assert protocol.busy_step(none, [True, False, True, False]) == [0, 2]
+    assert protocol.busy_step(none) == [0, 1, 2]  # Ubu's copy was still there
+    assert set(protocol.robots["Ubu"].pending) == {"Shayke"}
