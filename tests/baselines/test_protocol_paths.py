@@ -288,3 +288,38 @@ def test_a_busy_step_asks_only_the_robots_flagged_with_mail(variant: str) -> Non
     assert protocol.busy_step(none, [True, False, True, False]) == [0, 2]
     assert protocol.busy_step(none) == [0, 1, 2]  # Ubu's copy was still there
     assert set(protocol.robots["Ubu"].pending) == {"Shayke"}
+
+
+# ------------------------------------------------- a deferred edge given up on
+@pytest.mark.parametrize(("variant", "blind"), [("dynamic-ack", 5.0), ("centralized", 6.0)])
+def test_a_deferred_edge_is_taken_after_give_up_when_no_applied_comes(
+    variant: str, blind: float
+) -> None:
+    """As in the first test r0 defers its edge to r1's APPLIED, but every copy of it is
+    lost: after ``give_up`` steps r0 stops waiting and takes its edge all the same,
+    re-taking it (its own loss was part of the switch), so the env's loss count restarts
+    and the blind spell, ending within ``big_loss`` steps of that, costs no second loss."""
+    give_up = 30
+    faults = [Fault("blind", "r0", 1.0, blind), Fault("blind", "r1", 1.0, 2.5)]
+    env, protocol, obs = make(variant, scenario="line-5-type4", faults=faults, give_up=give_up)
+    initial = dict(env.assignment)
+    declared = _count_declarations(protocol)
+    r0 = protocol.robots["r0"]
+    handle = r0.handle
+    deferred_steps: list[int] = []
+
+    def lossy(message: Any) -> None:
+        if not isinstance(message.payload, Applied):
+            handle(message)
+
+    r0.handle = lossy  # type: ignore[method-assign]
+    for step in range(100):
+        protocol.step(obs)
+        if r0._deferred is not None:
+            deferred_steps.append(step)
+        obs, *_ = env.step(dict.fromkeys(env.agents, ZERO))
+    assert len(deferred_steps) == give_up  # from the switch until it gave up
+    assert declared == {"r0": 1, "r1": 1, "r2": 0, "r3": 0, "r4": 0}
+    assert dict(env.assignment) == initial
+    assert protocol.stats.switches == 1 and protocol.graphs_agree()
+    assert not any(r.waiting for r in protocol.robots.values())
