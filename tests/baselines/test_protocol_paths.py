@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from test_protocol import ZERO, drive, make
 
-from formation_env.baselines.messages import Applied, Commit, GraphUpdate, LostEdge, Wait
+from formation_env.baselines.messages import Ack, Applied, Commit, GraphUpdate, LostEdge, Wait
 from formation_env.baselines.protocol import SwitchingProtocol
 from formation_env.envs import layout
 from formation_env.world.config import Fault
@@ -243,14 +243,29 @@ def _deferred_hears_the_next_switch(variant: str) -> None:
         handle(message)
 
     robot.handle = lossy  # type: ignore[method-assign]
+    first_sent: dict[tuple[str, int], int] = {}  # (kind, epoch) -> step of its first copy
+    broadcast = env.broadcast
+
+    def record(sender: str, payload: Any) -> None:
+        if not isinstance(payload, Ack):
+            first_sent.setdefault((type(payload).__name__, payload.epoch), protocol._team.step)
+        broadcast(sender, payload)
+
+    env.broadcast = record
     for step in range(110):
         obs = {a: o.copy() for a, o in obs.items()}
         if step == at:
             obs[other][FRAMES_LOST] = 12
         protocol.step(obs)
         obs, *_ = env.step(dict.fromkeys(env.agents, ZERO))
-    kind = "GraphUpdate" if variant == "centralized" else "Commit"
-    assert (kind, 2 if variant == "centralized" else 1, True) in heard
+    if variant == "centralized":
+        assert ("GraphUpdate", 2, True) in heard
+        # no next graph before the last is held by all: r0 never acknowledged graph 1
+        assert first_sent[("GraphUpdate", 2)] - first_sent[("GraphUpdate", 1)] == give_up
+    else:
+        assert ("Commit", 1, True) in heard
+        # r1 committed only once it gave up on r4's acknowledgement of its WAIT
+        assert first_sent[("Commit", 1)] - first_sent[("Wait", 1)] == give_up
     assert declared == {n: int(n in (late, early, other)) for n in protocol.robots}
     assert sorted(protocol.stats.events[0].initiators) == sorted([late, early, other])
     assert all(e.agreed for e in protocol.stats.events) and protocol.graphs_agree()
