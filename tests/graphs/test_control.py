@@ -326,6 +326,38 @@ def test_evaluate_lists_every_problem_and_names_bad_fields():
     assert str(info.value) == "Shayke.sensor: Shayke has no sensor 'eye'"
 
 
+def _line(count: int, isolated: bool) -> object:
+    """``count`` robots 300 mm apart on a line, each seeing only the one ahead of it
+    (one-way edges); with ``isolated``, one more robot far away that sees no one."""
+    from formation_env.scenario import CostEntry, Formation, Robot, RobotType, Scenario, Sensor
+
+    eye = Sensor(
+        "eye",
+        [CostEntry("[0, 400]", "0.1")],  # type: ignore[arg-type]
+        [CostEntry("[-10, 10]", "0")],  # type: ignore[arg-type]
+        [CostEntry("[0, 0]", "0")],  # type: ignore[arg-type]
+    )
+    robots = [Robot(f"r{i}", "t", (300 * i, 0)) for i in range(count)]
+    if isolated:
+        robots.append(Robot("far", "t", (0, 5000)))
+    return Scenario("line", {"t": RobotType((eye,))}, Formation(tuple(robots)))
+
+
+@pytest.mark.parametrize("isolated", [False, True])
+def test_legal_leaders_of_a_large_one_way_chain_match_networkx(isolated):
+    """Past the dense all-pairs limit (41+ robots), leaders come from strongly connected
+    components: in a one-way chain only its head is reachable from everyone, and a robot
+    that monitors no one and is monitored by no one leaves no legal leader."""
+    mg = monitoring_multigraph(_line(45, isolated))  # type: ignore[arg-type]
+    s, t, _, _ = mg.pair_minimum
+    graph = nx.DiGraph()
+    graph.add_nodes_from(range(mg.num_robots))
+    graph.add_edges_from(zip(s.tolist(), t.tolist(), strict=True))
+    assert graph.number_of_edges() == 44
+    expected = [v for v in graph if len(nx.ancestors(graph, v)) == mg.num_robots - 1]
+    assert legal_leaders(mg) == expected == ([] if isolated else [44])
+
+
 def test_unknown_leader_is_a_scenario_error():
     from formation_env.presets import preset
 
