@@ -103,6 +103,7 @@ from formation_env.envs import layout
 from formation_env.errors import ScenarioError
 from formation_env.frozen import FrozenMapping
 from formation_env.graphs.switching import ImpossibleMonitoringTable, additive_update
+from formation_env.world.channel import Message
 
 __all__ = [
     "VARIANTS",
@@ -227,12 +228,22 @@ class SwitchingProtocol:
     def _lost(self, row: np.ndarray) -> bool:
         return bool(row[_FRAMES_LOST] > self._big_loss and row[_HAS_TARGET] > 0.5)
 
-    def step(self, observations: Mapping[str, np.ndarray]) -> frozenset[str]:
+    def step(
+        self,
+        observations: Mapping[str, np.ndarray],
+        inboxes: Mapping[str, Sequence[Message]] | None = None,
+    ) -> frozenset[str]:
         """Run every robot's instance for one env step; call it before choosing actions.
 
         Reads the inboxes, declares losses from ``observations`` (lost frames,
         whether the robot follows, its inbox size), sends messages, applies
         each robot's own edge to the env and holds the leader while it waits.
+
+        Args:
+            observations: Each robot's observation vector.
+            inboxes: The protocol's messages per robot, when the caller took
+                the robots' inboxes itself (the formation aids share the
+                channel); ``None``: the protocol reads the env's inboxes.
 
         Returns:
             The robots that must stand still this step.
@@ -240,15 +251,25 @@ class SwitchingProtocol:
         team = self._team
         rows = [observations.get(name) for name in team.names]
         lost = [row is not None and self._lost(row) for row in rows]
-        if not self._active and not any(
-            lost[i] or row[_INBOX] > 0 for i, row in enumerate(rows) if row is not None
-        ):
+        if inboxes is None:
+            mail = [row is not None and row[_INBOX] > 0 for row in rows]
+        else:
+            names = team.names
+            mail = [row is not None and bool(inboxes.get(names[i])) for i, row in enumerate(rows)]
+        if not self._active and not any(lost[i] or mail[i] for i in range(len(rows))):
             self.idle_step(self.env.has_cycle)
             return frozenset()
         names = team.names
-        return frozenset(names[i] for i in self.busy_step(lost))
+        if inboxes is None:
+            return frozenset(names[i] for i in self.busy_step(lost))
+        return frozenset(names[i] for i in self.busy_step(lost, mail, inboxes))
 
-    def busy_step(self, lost: Sequence[bool], mail: Sequence[bool] | None = None) -> list[int]:
+    def busy_step(
+        self,
+        lost: Sequence[bool],
+        mail: Sequence[bool] | None = None,
+        inboxes: Mapping[str, Sequence[Message]] | None = None,
+    ) -> list[int]:
         """:meth:`step` of a step known to be busy, from each robot's loss flag.
 
         For callers that already looked at every robot's observation (the
@@ -261,6 +282,8 @@ class SwitchingProtocol:
             mail: Per robot, whether its inbox holds messages (``None``: read
                 every inbox). A robot flagged without mail is not asked for
                 messages: the caller vouches that its inbox is empty.
+            inboxes: The robots' messages when the caller took their inboxes
+                (see :meth:`step`); ``None``: read from the env.
 
         Returns:
             The ids of the robots that must stand still this step, ascending.
@@ -270,9 +293,9 @@ class SwitchingProtocol:
             # Ordered variants: a loss is judged on the edge the robot held when
             # it was observed, before this step's messages move it on.
             self._declare(lost)
-            self._read(mail)
+            self._read(mail, inboxes)
         else:
-            self._read(mail)
+            self._read(mail, inboxes)
             self._declare(lost)
         for robot in order:
             # tick() does nothing to a moving robot with an empty outbox
@@ -297,13 +320,18 @@ class SwitchingProtocol:
         team.step += 1
         return waiting
 
-    def _read(self, mail: Sequence[bool] | None) -> None:
+    def _read(
+        self, mail: Sequence[bool] | None, inboxes: Mapping[str, Sequence[Message]] | None = None
+    ) -> None:
         """Hand every robot (or the robots flagged with ``mail``) its messages."""
         if mail is None or True in mail:
             env = self.env
             for i, robot in enumerate(self._order):
                 if mail is None or mail[i]:
-                    for message in env.receive(robot.name):
+                    box = (
+                        env.receive(robot.name) if inboxes is None else inboxes.get(robot.name, ())
+                    )
+                    for message in box:
                         robot.handle(message)
 
     def _declare(self, lost: Sequence[bool]) -> None:
