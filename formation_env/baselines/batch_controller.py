@@ -107,6 +107,7 @@ class BatchFormationController:
         self.has_edge: Flags = np.zeros(shape, dtype=np.bool_)
         self._all: Flags = np.ones(shape, dtype=np.bool_)
         self._none: Flags = np.zeros(shape, dtype=np.bool_)
+        self._no_feed: Floats = np.zeros((*shape, k.NUM_FEED), dtype=np.float64)
 
     @classmethod
     def from_env(
@@ -135,6 +136,7 @@ class BatchFormationController:
         observations: npt.ArrayLike,
         halted: npt.ArrayLike | None = None,
         active: npt.ArrayLike | None = None,
+        feed: npt.ArrayLike | None = None,
     ) -> npt.NDArray[np.float32]:
         """Actions of every robot of every team; call once per env step.
 
@@ -143,6 +145,12 @@ class BatchFormationController:
             halted: ``(B, N)`` bool, robots told to stop and wait (they keep panning).
             active: ``(B, N)`` bool, robots to act for (default all); the others
                 keep their state untouched and get zeros.
+            feed: ``(B, N, 6)`` float64, per robot the course its law assumes
+                instead of its tracker's when the first column is 1: heading
+                (rad, odometry frame), turn rate (rad/s), speed and lateral
+                speed (m/s) of its target, and the tilt (rad) of its
+                off-axle point's goal (the formation aids,
+                :mod:`~formation_env.baselines.aids`); default none.
 
         Returns:
             ``(B, N, 3)`` float32 actions in [-1, 1]: forward, turn, pan rate.
@@ -158,11 +166,16 @@ class BatchFormationController:
             )
         halt = self._flags(halted, self._none, "halted")
         live = self._flags(active, self._all, "active")
+        course = self._no_feed
+        if feed is not None:
+            course = np.ascontiguousarray(feed, dtype=np.float64)
+            if course.shape != self._no_feed.shape:
+                raise ValueError(f"feed must have shape {self._no_feed.shape}, got {course.shape}")
         out = np.zeros((*shape, 3), dtype=np.float32)
         b = self.bank
         k.act_all(
             obs, halt, live, self._fields, self._law, self._gains, self._limits,
-            b.params, b.state, b.has_track, b.updates, self.edges, self.has_edge, out,
+            b.params, b.state, b.has_track, b.updates, self.edges, self.has_edge, course, out,
         )  # fmt: skip
         return out
 

@@ -39,6 +39,12 @@ feed-forward: ``q*_dot = v_i (cos theta_i, sin theta_i) + w_i J R(theta_i) (c + 
 ``theta_c``, turn rate ``omega_c`` and speed ``v_c``, see the estimator) as
 ``theta_i``, ``w_i`` and ``v_i``: the raw heading is too noisy for narrow sensors.
 
+**Formation aids** (off by default). With the switches of
+:mod:`~formation_env.baselines.aids` the course is the leader's broadcast
+heading, turn rate and the rigid formation's speed instead of the tracker's
+(feed-forward), and the off-axle point's goal turns with the robot's heading
+in a rigid turn (turn-aware slot); the laws are otherwise the same.
+
 **align law.** The centre chases ``g = p_i + R(theta_c) c``. With the error
 ``(e_x, e_y) = R(-theta_c) (g - p_j)`` in the course frame, the wanted velocity is
 ``u = (v_c - omega_c c_y + k_x e_x, omega_c c_x + k_y e_y)``; the heading goal is
@@ -145,7 +151,10 @@ class FormationController:
         self.batch.reset()
 
     def act(
-        self, observations: Mapping[str, np.ndarray], halted: Collection[str] = ()
+        self,
+        observations: Mapping[str, np.ndarray],
+        halted: Collection[str] = (),
+        feed: np.ndarray | None = None,
     ) -> dict[str, np.ndarray]:
         """Actions for every agent in ``observations``; call once per env step.
 
@@ -154,6 +163,8 @@ class FormationController:
         Args:
             observations: Each agent's observation vector (as the env returns them).
             halted: Robots told to stop and wait: they stand still but keep panning.
+            feed: ``(1, N, 6)`` courses replacing the trackers' (see
+                :meth:`BatchFormationController.act`); ``None``: the trackers'.
 
         Returns:
             Per agent a float32 ``(3,)`` action in [-1, 1]: forward, turn, pan rate.
@@ -169,5 +180,5 @@ class FormationController:
             active[0, i] = True
             halt[0, i] = agent in halted
             rows.append((agent, i))
-        out = self.batch.act(obs, halt, active)
+        out = self.batch.act(obs, halt, active, feed)
         return {agent: out[0, i] for agent, i in rows}

@@ -27,6 +27,9 @@ float64 state (columns :data:`X` ... :data:`LOST_TIME`, see
 ``(NUM_PARAMS,)`` vector (:data:`DT` ...), the controller's gains a
 ``(NUM_GAINS,)`` vector in the order of :data:`GAIN_FIELDS`, and the robot's
 limits a row ``(max_speed m/s, max_turn_rate rad/s, max_pan_rate rad/s)``.
+A flagged *feed* row (:data:`F_ON` ...) replaces the laws' course (heading rad,
+turn rate rad/s, speed and lateral speed m/s) and turns the off-axle point's goal
+by an angle (rad) from the course: :mod:`~formation_env.baselines.aids`.
 """
 
 from __future__ import annotations
@@ -81,6 +84,9 @@ G_VIEW_MARGIN, G_MIN_SPEED = 12, 13
 NUM_GAINS = len(GAIN_FIELDS)
 LAW_CODES = {"align": 0, "l-psi": 1, "vtp": 2}
 _ALIGN, _L_PSI = 0, 1
+# A robot's feed row: flag, course heading, turn rate, speed, lateral speed.
+F_ON, F_HEADING, F_RATE, F_SPEED, F_LATERAL, F_TILT = range(6)
+NUM_FEED = 6
 # A robot's limits: max speed (m/s), max turn rate (rad/s), max pan rate (rad/s).
 V_MAX, W_MAX, PAN_RATE = range(3)
 
@@ -253,7 +259,7 @@ def view_heading(
 def act_all(
     obs: Floats, halted: Flags, active: Flags, fields: Indices, law: int, g: Floats,
     limits: Floats, p: Floats, s: Floats, track: Flags, updates: Counts,
-    edges: Floats, has_edge: Flags, out: Floats32,
+    edges: Floats, has_edge: Flags, feed: Floats, out: Floats32,
 ) -> None:  # fmt: skip
     """Every active robot's action into ``out``, advancing its state (see the module docstring).
 
@@ -271,6 +277,7 @@ def act_all(
         updates: ``(B, N)`` corrections of the current tracks.
         edges: ``(B, N, 6)`` the edge each robot last saw.
         has_edge: ``(B, N)`` whether ``edges`` holds one.
+        feed: ``(B, N, NUM_FEED)`` the course to use instead of the tracker's, where flagged.
         out: ``(B, N, 3)`` float32 actions, written for the active robots.
     """
     for b in range(obs.shape[0]):
@@ -298,7 +305,11 @@ def act_all(
                 track_update(p, s, track, updates, b, n, separation, bearing)
             forward = turn = 0.0
             if track[b, n] and not halted[b, n]:
-                forward, turn = _drive(o, fields, law, g, limits[n], p, s, track, b, n)
+                t, f = s[b, n], feed[b, n]
+                course = (t[COURSE], t[COURSE_RATE], t[COURSE_SPEED], 0.0, 0.0)
+                if f[F_ON] > 0.5:
+                    course = (f[F_HEADING], f[F_RATE], f[F_SPEED], f[F_LATERAL], f[F_TILT])
+                forward, turn = _drive(o, fields, law, g, limits[n], p, s, track, b, n, course)
             pan = _pan(o, fields, g, limits[n], p, s, track, b, n, forward, turn)
             out[b, n, 0] = _clip(np.float32(forward))
             out[b, n, 1] = _clip(np.float32(turn))
@@ -327,21 +338,24 @@ def _window(o: Floats, fields: Indices, margin: float) -> tuple[float, float]:
 def _drive(
     o: Floats, fields: Indices, law: int, g: Floats, lim: Floats,
     p: Floats, s: Floats, track: Flags, b: int, n: int,
+    course: tuple[float, float, float, float, float],
 ) -> tuple[float, float]:  # fmt: skip
-    """Normalised forward and turn commands of the chosen law, saturated."""
+    """Normalised forward and turn commands of the chosen law (on ``course``), saturated."""
     t = s[b, n]
     d = g[G_OFFSET]
     s_d, b_d = finite(o[fields[O_DESIRED_SEPARATION]]), finite(o[fields[O_DESIRED_BEARING]])
     v_max, w_max = lim[V_MAX], lim[W_MAX]
-    th_i, th_j = t[COURSE], t[THETA]
-    v_i, w_i = t[COURSE_SPEED], t[COURSE_RATE]
+    th_i, w_i, v_i, lat, tilt = course
+    th_j = t[THETA]
     if law == _ALIGN:
-        v, w = _align(o, fields, g, p, s, track, b, n, s_d, b_d)
+        v, w = _align(o, fields, g, p, s, track, b, n, s_d, b_d, course)
         v = min(max(v, -g[G_MAX_REVERSE] * v_max), g[G_MAX_FORWARD] * v_max)
         w = min(max(w, -g[G_MAX_TURN] * w_max), g[G_MAX_TURN] * w_max)
         return v / v_max, w / w_max
     gx = -s_d * math.cos(b_d) + d  # goal of the off-axle point, target frame
     gy = -s_d * math.sin(b_d)
+    if tilt != 0.0:  # the centre's goal stays; the point ahead of it turns with the heading
+        gx, gy = gx - d + d * math.cos(tilt), gy + d * math.sin(tilt)
     qx = t[X] + d * math.cos(th_j) - t[PX]  # off-axle point from the target
     qy = t[Y] + d * math.sin(th_j) - t[PY]
     if law == _L_PSI:
@@ -351,6 +365,9 @@ def _drive(
         gamma = th_i + psi - th_j
         a = g[G_SEPARATION] * (l_d - ell) + v_i * math.cos(psi)
         bb = g[G_BEARING] * ell * wrap(psi_d - psi) - v_i * math.sin(psi) + ell * w_i
+        if lat != 0.0:  # the target's velocity across its course
+            a += lat * math.sin(psi)
+            bb += lat * math.cos(psi)
         v = a * math.cos(gamma) - bb * math.sin(gamma)
         w = (a * math.sin(gamma) + bb * math.cos(gamma)) / d
     else:
@@ -358,6 +375,9 @@ def _drive(
         rx, ry = c * gx - sn * gy, sn * gx + c * gy  # goal offset in the odometry frame
         fx = v_i * c - w_i * ry + g[G_VTP] * (rx - qx)
         fy = v_i * sn + w_i * rx + g[G_VTP] * (ry - qy)
+        if lat != 0.0:
+            fx -= lat * sn
+            fy += lat * c
         v = math.cos(th_j) * fx + math.sin(th_j) * fy
         w = (-math.sin(th_j) * fx + math.cos(th_j) * fy) / d
     low, high = _window(o, fields, g[G_VIEW_MARGIN])
@@ -380,17 +400,19 @@ def _drive(
 @jit
 def _align(
     o: Floats, fields: Indices, g: Floats, p: Floats, s: Floats, track: Flags,
-    b: int, n: int, s_d: float, b_d: float,
+    b: int, n: int, s_d: float, b_d: float, course: tuple[float, float, float, float, float],
 ) -> tuple[float, float]:  # fmt: skip
     """Unsaturated forward speed (m/s) and turn rate (rad/s) of the align law."""
     t = s[b, n]
-    th_c, w_c, v_c = t[COURSE], t[COURSE_RATE], t[COURSE_SPEED]
+    th_c, w_c, v_c, lat, _ = course
     c, sn = math.cos(th_c), math.sin(th_c)
     cx, cy = -s_d * math.cos(b_d), -s_d * math.sin(b_d)  # goal from the target, course frame
     ex = t[PX] + c * cx - sn * cy - t[X]
     ey = t[PY] + sn * cx + c * cy - t[Y]
     ux = v_c - w_c * cy + g[G_ALONG] * (c * ex + sn * ey)
     uy = w_c * cx + g[G_LATERAL] * (-sn * ex + c * ey)
+    if lat != 0.0:
+        uy += lat
     dev = math.atan2(uy, max(abs(ux), g[G_MIN_SPEED]))
     dev = min(max(dev, -g[G_MAX_DEVIATION]), g[G_MAX_DEVIATION])
     goal = th_c + dev
