@@ -24,6 +24,11 @@ key                        unit   meaning
 ``big_losses``             count  runs longer than the big-loss threshold
 ``cycle_steps``            steps  steps in which the robots' edges held a cycle
 ``disagreements``          count  switches after which robots held different graphs
+``leader_slowdown``        1      mean over steps of ``1 -`` the leader's speed
+                                  fraction (``env.leader_speed``): the fraction of
+                                  course speed given up by formation feedback (0 when
+                                  the leader drives at its course speed throughout;
+                                  the extra time is in ``course_time_s``)
 ``hidden_target_steps``    count  follower-steps whose target was within the sensor's
                                   range and field of view but hidden by a robot's
                                   body or an obstacle
@@ -81,6 +86,7 @@ METRIC_KEYS: tuple[str, ...] = (
     "big_losses",
     "cycle_steps",
     "disagreements",
+    "leader_slowdown",
     "hidden_target_steps",
     "collisions",
 )
@@ -144,6 +150,7 @@ class EpisodeRecorder:
     Attributes:
         collisions: Contacts begun so far, as the last ``infos`` counted them
             (``infos[agent]["team"]["collisions"]``).
+        slowdown: Sum over the steps of ``1 - leader_speed`` (see :meth:`record`).
     """
 
     dt: float
@@ -151,16 +158,23 @@ class EpisodeRecorder:
     steps: int = 0
     connected_steps: int = 0
     collisions: int = 0
+    slowdown: float = 0.0
     finished: bool = False
     _robots: dict[str, _Sums] = field(default_factory=dict)
     _leader: dict[str, _LeaderSums] = field(default_factory=dict)
     _last: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
-    def record(self, infos: Mapping[str, Mapping[str, Any]]) -> None:
-        """Add one step's ``infos`` (as ``env.step`` returned them)."""
+    def record(self, infos: Mapping[str, Mapping[str, Any]], leader_speed: float = 1.0) -> None:
+        """Add one step's ``infos`` (as ``env.step`` returned them).
+
+        ``leader_speed`` is the fraction of its course speed the leader drove
+        at in that step (``env.leader_speed``, in [0, 1]).
+        """
         if not infos:
             return
         self.steps += 1
+        if leader_speed != 1.0:
+            self.slowdown += 1.0 - leader_speed
         team = next(iter(infos.values()))["team"]
         self.connected_steps += bool(team["connected"])
         self.collisions = int(team.get("collisions", 0))
@@ -218,6 +232,7 @@ class EpisodeRecorder:
             "big_losses": float(sum(i["big_losses"] for i in self._last.values())),
             "cycle_steps": float(getattr(protocol_stats, "cycle_steps", 0)),
             "disagreements": float(getattr(protocol_stats, "disagreements", 0)),
+            "leader_slowdown": self.slowdown / self.steps if self.steps else math.nan,
             "hidden_target_steps": float(sum(_hidden(i) for i in self._last.values())),
             "collisions": float(self.collisions),
         }
@@ -348,8 +363,10 @@ def run_episode(
         frames.append(env.render())
     terminated = False
     while env.agents:
-        observations, _, terminations, _, infos = env.step(policy.act(observations))
-        recorder.record(infos)
+        actions = policy.act(observations)
+        speed = float(getattr(env, "leader_speed", 1.0))  # what the leader drives at this step
+        observations, _, terminations, _, infos = env.step(actions)
+        recorder.record(infos, speed)
         terminated = terminated or any(terminations.values())
         if video is not None:
             frames.append(env.render())
