@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from formation_env.baselines.aids import aids_on
 from formation_env.baselines.batch_controller import BatchFormationController
 from formation_env.baselines.batch_kernels import (
     FLOAT_SUMS,
@@ -32,6 +33,7 @@ from formation_env.baselines.episode import (
     _LeaderSums,
     _Sums,
 )
+from formation_env.baselines.gains import SWITCHES
 from formation_env.baselines.policy import split_params
 from formation_env.baselines.protocol import SwitchingProtocol
 from formation_env.baselines.protocol_team import ReassignMemo
@@ -215,7 +217,8 @@ class ScriptedTeams:
         protocols: Each team's switching protocol (``None`` for ``fixed``).
 
     Raises:
-        ScenarioError: An unknown policy or parameter, or a bad value.
+        ScenarioError: An unknown policy or parameter, or a bad value; a
+            formation aid switched on (not supported here yet, named).
     """
 
     def __init__(self, core: TeamBatch, policy: str, params: Mapping[str, Any]) -> None:
@@ -227,6 +230,13 @@ class ScriptedTeams:
         self.controller = BatchFormationController(
             list(core.names), options.dt, options.dynamics, core.num_teams, **gains
         )
+        if aids_on(self.controller.gains):
+            on = [name for name in SWITCHES if getattr(self.controller.gains, name)]
+            raise ScenarioError(
+                on[0],
+                "the batched scripted runner does not run the formation aids yet; "
+                "run these episodes one by one (run_scripted, formation-env run)",
+            )
         self.protocols: list[SwitchingProtocol] | None = (
             None
             if policy == "fixed"

@@ -14,10 +14,13 @@ from typing import Any
 
 from formation_env.errors import ScenarioError
 
-__all__ = ["LAWS", "ControllerGains", "resolve_gains"]
+__all__ = ["LAWS", "SWITCHES", "ControllerGains", "resolve_gains"]
 
 LAWS: tuple[str, ...] = ("align", "l-psi", "vtp")
 """The control laws :class:`ControllerGains` accepts."""
+
+SWITCHES: tuple[str, ...] = ("feed_forward", "formation_feedback", "turn_aware", "slot_heading")
+"""The formation aids, fields of :class:`ControllerGains` (all off by default)."""
 
 
 @dataclass(frozen=True)
@@ -52,6 +55,27 @@ class ControllerGains:
         view_margin: Margin kept inside the reachable view window's edges, rad.
         min_speed: Speed floor ``v_0`` of the align law's steering angle, m/s.
         prior_speed: Speed given to a new track while the follower stands still, m/s.
+        feed_forward: Formation aid (off: the thesis's controller): the leader
+            broadcasts its heading, speed and turn rate every step and the
+            followers use them as their target's course (see
+            :mod:`~formation_env.baselines.aids`).
+        feed_timeout: Seconds a leader message stays usable beyond the
+            channel latency; older, a follower falls back to its own estimate, s.
+        formation_feedback: Formation aid: followers report their lag and the
+            leader slows down while they lag.
+        lag_tolerance: Lag (m, behind the slot along the course) the leader ignores.
+        lag_span: Lag beyond ``lag_tolerance`` at which the leader is slowest, m.
+        min_leader_speed: Slowest leader, as a fraction of the course speed, in [0, 1].
+        leader_rate: Fastest change of the leader's speed fraction, 1/s.
+
+        turn_aware: Formation aid: with a fresh leader message, the tracker
+            predicts the target along the formation's arc (its velocity turns
+            at the leader's turn rate) and the slot turns with the formation
+            (the target's speed and lateral speed of a rigid turn).
+        slot_heading: Formation aid: with a fresh leader message, the point the
+            law steers (``offset`` ahead of the centre) aims where it is when
+            the robot heads along its own circle of the rigid turn, so the
+            centre itself reaches the slot.
     """
 
     law: str = "l-psi"
@@ -80,6 +104,15 @@ class ControllerGains:
     view_margin: float = 0.12
     min_speed: float = 0.05
     prior_speed: float = 0.12
+    feed_forward: bool = False
+    feed_timeout: float = 0.5
+    formation_feedback: bool = False
+    lag_tolerance: float = 0.1
+    lag_span: float = 0.15
+    min_leader_speed: float = 0.4
+    leader_rate: float = 0.5
+    turn_aware: bool = False
+    slot_heading: bool = False
 
     def __post_init__(self) -> None:
         if self.law not in LAWS:
@@ -110,7 +143,15 @@ class ControllerGains:
             "view_margin": (0.0, True, math.inf, False),
             "min_speed": (0.0, False, math.inf, False),
             "prior_speed": (0.0, True, math.inf, False),
+            "feed_timeout": (0.0, True, math.inf, False),
+            "lag_tolerance": (0.0, True, math.inf, False),
+            "lag_span": (0.0, False, math.inf, False),
+            "min_leader_speed": (0.0, True, 1.0, True),
+            "leader_rate": (0.0, False, math.inf, False),
         }
+        for name in SWITCHES:
+            if not isinstance(getattr(self, name), bool):
+                raise ScenarioError(name, f"expected true or false, got {getattr(self, name)!r}")
         for name, (low, low_closed, high, high_closed) in bounds.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):

@@ -25,7 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from formation_env.baselines.aids import FormationAids, aids_on
 from formation_env.baselines.controller import ControllerGains, FormationController
+from formation_env.baselines.gains import SWITCHES
 from formation_env.baselines.protocol import (
     VARIANTS,
     ProtocolConfig,
@@ -43,6 +45,9 @@ switch) and the protocol variants ``static``, ``dynamic``, ``dynamic-ack``,
 
 _GAINS = {f.name for f in dataclasses.fields(ControllerGains)}
 _PROTOCOL = {f.name for f in dataclasses.fields(ProtocolConfig)} - {"variant"}
+BUNDLE = "formation_aids"
+"""The parameter that switches every formation aid on (``formation_aids=true``)
+or off; a switch given by name as well wins over it."""
 
 
 class ScriptedPolicy:
@@ -52,6 +57,8 @@ class ScriptedPolicy:
         name: The policy name.
         controller: The per-robot separation-bearing controller.
         protocol: The switching protocol, ``None`` for ``fixed``.
+        aids: The formation aids (:mod:`~formation_env.baselines.aids`), ``None``
+            when every switch is off (the thesis's controller).
     """
 
     def __init__(
@@ -59,21 +66,34 @@ class ScriptedPolicy:
         name: str,
         controller: FormationController,
         protocol: SwitchingProtocol | None,
+        aids: FormationAids | None = None,
     ) -> None:
         self.name = name
         self.controller = controller
         self.protocol = protocol
+        self.aids = aids
 
     def reset(self) -> None:
         """Start a new episode (call right after ``env.reset``)."""
         self.controller.reset()
         if self.protocol is not None:
             self.protocol.reset()
+        if self.aids is not None:
+            self.aids.reset()
 
     def act(self, observations: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Every agent's action for this step's observations."""
-        halted = self.protocol.step(observations) if self.protocol is not None else frozenset()
-        return self.controller.act(observations, halted)
+        aids = self.aids
+        if aids is None:
+            halted = self.protocol.step(observations) if self.protocol is not None else frozenset()
+            return self.controller.act(observations, halted)
+        inboxes = aids.exchange(observations)
+        halted = (
+            self.protocol.step(observations, inboxes) if self.protocol is not None else frozenset()
+        )
+        actions = self.controller.act(observations, halted, aids.prepare(observations))
+        aids.send(observations)
+        return actions
 
     @property
     def stats(self) -> ProtocolStats:
@@ -92,13 +112,18 @@ def split_params(name: str, params: Mapping[str, Any]) -> tuple[dict[str, Any], 
     """
     if name not in POLICIES:
         raise ScenarioError("policy", f"unknown policy {name!r}; policies are {list(POLICIES)}")
-    unknown = sorted(set(params) - _GAINS - _PROTOCOL)
+    unknown = sorted(set(params) - _GAINS - _PROTOCOL - {BUNDLE})
     if unknown:
         raise ScenarioError(
             unknown[0],
-            f"unknown policy parameter; parameters are {sorted(_GAINS | _PROTOCOL)}",
+            f"unknown policy parameter; parameters are {sorted(_GAINS | _PROTOCOL | {BUNDLE})}",
         )
     gains = {k: v for k, v in params.items() if k in _GAINS}
+    if BUNDLE in params:
+        bundle = params[BUNDLE]
+        if not isinstance(bundle, bool):
+            raise ScenarioError(BUNDLE, f"expected true or false, got {bundle!r}")
+        gains = {**dict.fromkeys(SWITCHES, bundle), **gains}
     config = {k: v for k, v in params.items() if k in _PROTOCOL}
     if name == "fixed" and config:
         raise ScenarioError(sorted(config)[0], "the fixed policy runs no protocol")
@@ -114,7 +139,9 @@ def make_policy(name: str, env: Any, **params: Any) -> ScriptedPolicy:
         **params: Fields of :class:`~formation_env.baselines.controller.ControllerGains`
             (``law``, gains, ...) and of
             :class:`~formation_env.baselines.protocol.ProtocolConfig` (``timeout``,
-            ``table_step``, ...), by name.
+            ``table_step``, ...), by name; the formation aids are gains
+            (``feed_forward``, ``formation_feedback``, ``turn_aware``, all off by
+            default) or all at once with ``formation_aids=True``.
 
     Raises:
         ScenarioError: An unknown policy or parameter, or a bad value (named).
@@ -122,4 +149,5 @@ def make_policy(name: str, env: Any, **params: Any) -> ScriptedPolicy:
     gains, config = split_params(name, params)
     controller = FormationController(env, **gains)
     protocol = None if name == "fixed" else SwitchingProtocol(env, variant=name, **config)
-    return ScriptedPolicy(name, controller, protocol)
+    aids = FormationAids(env, controller.batch) if aids_on(controller.gains) else None
+    return ScriptedPolicy(name, controller, protocol, aids)
