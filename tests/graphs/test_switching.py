@@ -69,6 +69,16 @@ def test_table_rejects_entries_outside_unit_interval():
         ImpossibleMonitoringTable(update=lambda p: p + 2).record_loss(0, 1, 0)
     with pytest.raises(ScenarioError, match="step"):
         additive_update(Fraction(0))
+    with pytest.raises(ScenarioError, match="update"):
+        ImpossibleMonitoringTable(update=lambda p: p - 1).record_loss(0, 1, 0)
+
+
+def test_table_update_may_reach_both_ends_of_the_unit_interval():
+    """An update is any map into [0, 1]: one that forgives (back to 0) or removes at once (1)."""
+    forgive = ImpossibleMonitoringTable({(0, 1, 0): Fraction(1, 2)}, update=lambda p: Fraction(0))
+    assert forgive.record_loss(0, 1, 0).entry(0, 1, 0) == 0
+    remove = ImpossibleMonitoringTable(update=lambda p: Fraction(1))
+    assert remove.record_loss(0, 1, 0).entry(0, 1, 0) == 1
 
 
 def test_shayke_switches_target_after_repeated_losses():
