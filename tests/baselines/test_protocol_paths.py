@@ -338,3 +338,33 @@ def test_a_deferred_edge_is_taken_after_give_up_when_no_applied_comes(
     assert dict(env.assignment) == initial
     assert protocol.stats.switches == 1 and protocol.graphs_agree()
     assert not any(r.waiting for r in protocol.robots.values())
+
+
+# ------------------------------------------------ centralized acknowledgements
+def test_centralized_each_robot_acknowledges_the_graph_once_it_holds_its_edge() -> None:
+    """Every robot acknowledges the coordinator's graph as soon as it holds its edge, so
+    with ``retransmit`` longer than a round trip the graph goes out once, and the switch
+    settles when the last acknowledgement is in (no robot waits for a second copy)."""
+    env, protocol, obs = make(
+        "centralized", faults=[Fault("blind", "Shayke", 1.0, 1.5)], retransmit=6
+    )
+    sent: list[tuple[int, str, Any]] = []
+    broadcast = env.broadcast
+
+    def record(sender: str, payload: Any) -> None:
+        sent.append((protocol._team.step, sender, payload))
+        broadcast(sender, payload)
+
+    env.broadcast = record
+    _run(env, protocol, obs, 60)
+    graphs = [(step, p) for step, _, p in sent if isinstance(p, GraphUpdate)]
+    assert len(graphs) == 1
+    published = graphs[0][0]
+    acks = [(step, s, p) for step, s, p in sent if isinstance(p, Ack) and p.kind == "graph"]
+    # one acknowledgement from each other robot, for the graph's epoch, to the coordinator
+    assert sorted(s for _, s, _ in acks) == ["Poli", "Shayke", "Ubu"]
+    assert all((p.epoch, p.to) == (1, "Gavri") for _, _, p in acks)
+    assert all(step == published + 2 for step, _, _ in acks)  # on delivery (latency 1)
+    (event,) = protocol.stats.events
+    assert event.step == published + 4 and event.agreed  # once the acknowledgements are in
+    assert not any(isinstance(p, Ack) and p.kind == "graph" for _, s, p in sent if s == "Gavri")
