@@ -368,3 +368,78 @@ def test_centralized_each_robot_acknowledges_the_graph_once_it_holds_its_edge() 
     (event,) = protocol.stats.events
     assert event.step == published + 4 and event.agreed  # once the acknowledgements are in
     assert not any(isinstance(p, Ack) and p.kind == "graph" for _, s, p in sent if s == "Gavri")
+
+
+# ------------------------------------------- dynamic-ack: a loss known from an ack
+def _recording(env: Any, protocol: SwitchingProtocol) -> list[tuple[int, str, Any]]:
+    """Wrap ``env.broadcast``: every payload sent, with its step and sender."""
+    sent: list[tuple[int, str, Any]] = []
+    broadcast = env.broadcast
+
+    def record(sender: str, payload: Any) -> None:
+        sent.append((protocol._team.step, sender, payload))
+        broadcast(sender, payload)
+
+    env.broadcast = record
+    return sent
+
+
+def test_ack_an_initiator_learns_a_loss_from_its_acknowledgement_alone() -> None:
+    """Ubu and Poli lose Gavri on the same step, and every copy of Poli's WAIT to Ubu is
+    lost. Ubu learns Poli's loss from Poli's acknowledgement of Ubu's WAIT (it carries
+    the edge Poli lost), so Ubu's COMMIT holds both losses and every table records both.
+    Poli stops sending its WAIT, never acknowledged by Ubu, once it has switched."""
+    env, protocol, obs = make("dynamic-ack")
+    sent = _recording(env, protocol)
+    ubu, poli = protocol.robots["Ubu"], protocol.robots["Poli"]
+    handle = ubu.handle
+
+    def lossy(message: Any) -> None:
+        if not (isinstance(message.payload, Wait) and message.payload.sender == "Poli"):
+            handle(message)
+
+    ubu.handle = lossy  # type: ignore[method-assign]
+    switched_at = None
+    for step in range(60):
+        obs = {a: o.copy() for a, o in obs.items()}
+        if step == 5:
+            obs["Ubu"][FRAMES_LOST] = obs["Poli"][FRAMES_LOST] = 12
+        protocol.step(obs)
+        if switched_at is None and poli.epoch == 1:
+            switched_at = step
+        obs, *_ = env.step(dict.fromkeys(env.agents, ZERO))
+    lost = (LostEdge(1, 0, 0), LostEdge(2, 0, 0))
+    acks = [p for _, s, p in sent if s == "Poli" and isinstance(p, Ack) and p.to == "Ubu"]
+    assert any(p.kind == "wait" and p.edge == lost[1] for p in acks)
+    commits = [p for _, s, p in sent if isinstance(p, Commit)]
+    assert commits and all(p.sender == "Ubu" and p.losses == lost for p in commits)
+    for robot in protocol.robots.values():
+        assert robot.epoch == 1 and not robot.waiting
+        assert {k for k, v in robot.table.entries.items() if v} == set(lost)
+    assert switched_at is not None
+    assert not [
+        step for step, s, p in sent if s == "Poli" and isinstance(p, Wait) and step > switched_at
+    ]
+    assert protocol.stats.switches == 1 and protocol.graphs_agree()
+
+
+def test_ack_a_late_wait_is_answered_with_the_receivers_loss_of_that_switch() -> None:
+    """A copy of a WAIT of switch 0 reaching robots at epoch 1 is acknowledged with the
+    edge each lost in switch 0 (Shayke's, to Gavri over its head), or none."""
+    env, protocol, obs = make("dynamic-ack")
+    sent = _recording(env, protocol)
+
+    def edit(step: int, observations: dict[str, np.ndarray]) -> None:
+        if step == 5:
+            observations["Shayke"][FRAMES_LOST] = 12
+
+    obs = drive(env, protocol, obs, 40, edit=edit)
+    assert all(r.epoch == 1 and not r.waiting for r in protocol.robots.values())
+    env.broadcast("Poli", Wait(0, "Poli", LostEdge(2, 0, 0), frozenset({"Shayke", "Ubu"})))
+    _run(env, protocol, obs, 6)
+    late = {
+        s: p.edge
+        for _, s, p in sent
+        if isinstance(p, Ack) and (p.kind, p.epoch, p.to) == ("wait", 0, "Poli")
+    }
+    assert late == {"Shayke": LostEdge(3, 0, 0), "Ubu": None}
