@@ -443,3 +443,64 @@ def test_ack_a_late_wait_is_answered_with_the_receivers_loss_of_that_switch() ->
         if isinstance(p, Ack) and (p.kind, p.epoch, p.to) == ("wait", 0, "Poli")
     }
     assert late == {"Shayke": LostEdge(3, 0, 0), "Ubu": None}
+
+
+# ------------------------------------------------------- APPLIED lost or early
+@pytest.mark.parametrize(
+    ("variant", "lose"),
+    [("dynamic-ack", "first APPLIED"), ("centralized", "first graph")],
+)
+def test_a_follower_takes_its_edge_on_a_retransmitted_or_early_applied(
+    variant: str, lose: str
+) -> None:
+    """r0 and r1 of line-5-type4 lose their targets together and r0's edge waits for
+    r1's APPLIED. If r0 misses the first APPLIED it takes its edge on the retransmitted
+    copy, ``retransmit`` steps later. If it misses the first copy of the graph, r1's
+    APPLIED comes before the graph does, and r0 takes its edge on the graph at once."""
+    faults = [Fault("blind", "r0", 1.0, 3.0), Fault("blind", "r1", 1.0, 2.5)]
+    env, protocol, obs = make(variant, scenario="line-5-type4", faults=faults)
+    declared = _count_declarations(protocol)
+    r0 = protocol.robots["r0"]
+    handle = r0.handle
+    missed: list[Any] = []
+
+    def lossy(message: Any) -> None:
+        p = message.payload
+        wanted = Applied if lose == "first APPLIED" else GraphUpdate
+        if isinstance(p, wanted) and not missed:
+            missed.append(p)
+            return
+        handle(message)
+
+    r0.handle = lossy  # type: ignore[method-assign]
+    deferred = []
+    for _ in range(60):
+        protocol.step(obs)
+        deferred.append(r0._deferred is not None)
+        obs, *_ = env.step(dict.fromkeys(env.agents, ZERO))
+    assert missed
+    if lose == "first APPLIED":
+        assert sum(deferred) == 4 + 3  # the first copy's wait, then one retransmission
+    else:
+        assert not any(deferred)
+    assert declared == {"r0": 1, "r1": 1, "r2": 0, "r3": 0, "r4": 0}
+    assert protocol.stats.switches == 1 and protocol.graphs_agree()
+    assert not any(r.waiting or r.outbox for r in protocol.robots.values())
+
+
+# --------------------------------------------------------- shared results
+@pytest.mark.parametrize("variant", ["dynamic", "dynamic-ack"])
+def test_robots_that_saw_the_same_losses_share_one_table_and_graph(variant: str) -> None:
+    """Instances that start a switch from the same graph and table and know the same
+    losses get the same result objects (the team computes the switch once)."""
+    env, protocol, obs = make(variant)
+
+    def edit(step: int, observations: dict[str, np.ndarray]) -> None:
+        if step in (5, 40):
+            observations["Shayke"][FRAMES_LOST] = 12
+
+    drive(env, protocol, obs, 80, edit=edit)
+    robots = list(protocol.robots.values())
+    assert protocol.stats.switches == 2 and all(r.epoch == 2 for r in robots)
+    assert sum(robots[0].table.entries.values()) == Fraction(2, 4)
+    assert all(r.table is robots[0].table and r.graph is robots[0].graph for r in robots)
