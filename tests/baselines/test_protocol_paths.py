@@ -504,3 +504,24 @@ def test_robots_that_saw_the_same_losses_share_one_table_and_graph(variant: str)
     assert protocol.stats.switches == 2 and all(r.epoch == 2 for r in robots)
     assert sum(robots[0].table.entries.values()) == Fraction(2, 4)
     assert all(r.table is robots[0].table and r.graph is robots[0].graph for r in robots)
+
+
+# ------------------------------------------------------ loss counts kept
+@pytest.mark.parametrize("variant", ["dynamic", "dynamic-ack", "centralized"])
+def test_a_switch_that_keeps_a_robots_edge_keeps_its_loss_count(variant: str) -> None:
+    """Only a robot whose own loss was part of a switch re-takes an unchanged edge. Ubu
+    goes blind while Shayke's switch is under way, keeps its edge, and its loss count
+    runs on through the switch (one more frame each step) until its spell ends."""
+    faults = [Fault("blind", "Shayke", 1.0, 1.5), Fault("blind", "Ubu", 2.7, 1.0)]
+    env, protocol, obs = make(variant, faults=faults)
+    initial = env.assignment["Ubu"]
+    counts = _run(env, protocol, obs, 60)
+    ubu = [c["Ubu"] for c in counts]
+    start = next(i for i in range(len(ubu) - 1) if ubu[i : i + 2] == [1, 2])  # not noise
+    spell = ubu[start : start + 10]
+    assert spell == list(range(1, 11)), ubu
+    (event,) = protocol.stats.events
+    assert event.initiators == ("Shayke",)
+    # Ubu stopped for the switch and moved on (taking its edge) within its spell
+    assert start <= protocol.robots["Ubu"].resumed_at < start + 10
+    assert env.assignment["Ubu"] == initial
