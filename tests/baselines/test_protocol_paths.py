@@ -8,6 +8,7 @@ observations, or (as message loss would) dropped copies of chosen messages.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from fractions import Fraction
 from typing import Any
@@ -16,7 +17,15 @@ import numpy as np
 import pytest
 from test_protocol import ZERO, drive, make
 
-from formation_env.baselines.messages import Ack, Applied, Commit, GraphUpdate, LostEdge, Wait
+from formation_env.baselines.messages import (
+    Ack,
+    Applied,
+    Commit,
+    GraphUpdate,
+    LostEdge,
+    ProtocolConfig,
+    Wait,
+)
 from formation_env.baselines.protocol import SwitchingProtocol
 from formation_env.envs import layout
 from formation_env.world.config import Fault
@@ -525,3 +534,29 @@ def test_a_switch_that_keeps_a_robots_edge_keeps_its_loss_count(variant: str) ->
     # Ubu stopped for the switch and moved on (taking its edge) within its spell
     assert start <= protocol.robots["Ubu"].resumed_at < start + 10
     assert env.assignment["Ubu"] == initial
+
+
+@pytest.mark.parametrize("variant", ["dynamic", "dynamic-ack"])
+def test_a_quiet_step_reads_a_single_message(variant: str) -> None:
+    """No switch is under way and nobody is lost, but a robot's inbox holds a message (a
+    WAIT, one for each receiver): the step reads it, so the receivers stop at once."""
+    env, protocol, obs = make(variant)
+    others = frozenset({"Gavri", "Ubu", "Poli"})
+    env.broadcast("Shayke", Wait(0, "Shayke", LostEdge(3, 0, 0), others))
+    for _ in range(5):
+        obs, *_ = env.step(dict.fromkeys(env.agents, ZERO))
+        if obs["Gavri"][INBOX] > 0:
+            break
+    assert [obs[name][INBOX] for name in sorted(others)] == [1, 1, 1]
+    assert not protocol.active
+    assert protocol.step(obs) == others
+    assert all(set(protocol.robots[name].pending) == {"Shayke"} for name in others)
+
+
+# -------------------------------------------------------------- configuration
+def test_the_protocol_runs_with_the_config_given_and_its_overrides() -> None:
+    env, _, _ = make("dynamic")
+    config = ProtocolConfig(variant="dynamic-ack", timeout=4, retransmit=2, give_up=50)
+    assert SwitchingProtocol(env, config).config == config
+    changed = SwitchingProtocol(env, config, give_up=7, coordinator="Ubu").config
+    assert changed == dataclasses.replace(config, give_up=7, coordinator="Ubu")
