@@ -29,7 +29,12 @@ target's place relative to the leader in the formation frame (its own place
 relative to the leader, from the formation's shape, plus its edge's
 ``s_d (cos b_d, sin b_d)``). A message older than ``latency + 1`` steps plus
 ``feed_timeout`` seconds is not used: the follower falls back to its own
-estimate (the tracker's course, which keeps running meanwhile).
+estimate (the tracker's course, which keeps running meanwhile). A follower
+with a usable message but no fresh estimate of its target (before its first
+detection, after a new edge, or ``coast_time`` after its last detection)
+turns in place to ``theta_F``
+(``heading_gain``), where its edge's bearing ``b_d`` points its sensor at the
+target, instead of standing still.
 
 **Turn-aware slot** (``turn_aware``, with a usable message). The slot turns
 with the formation: the law is also told the target's velocity across the

@@ -28,8 +28,9 @@ float64 state (columns :data:`X` ... :data:`LOST_TIME`, see
 ``(NUM_GAINS,)`` vector in the order of :data:`GAIN_FIELDS`, and the robot's
 limits a row ``(max_speed m/s, max_turn_rate rad/s, max_pan_rate rad/s)``.
 A flagged *feed* row (:data:`F_ON` ...) replaces the laws' course (heading rad,
-turn rate rad/s, speed and lateral speed m/s) and turns the off-axle point's goal
-by an angle (rad) from the course: :mod:`~formation_env.baselines.aids`.
+turn rate rad/s, speed and lateral speed m/s), tilts the off-axle point's goal
+(rad), and turns a robot without an estimate to the course heading in place:
+:mod:`~formation_env.baselines.aids`.
 """
 
 from __future__ import annotations
@@ -304,12 +305,18 @@ def act_all(
                 bearing = finite(o[fields[O_BEARING]])
                 track_update(p, s, track, updates, b, n, separation, bearing)
             forward = turn = 0.0
-            if track[b, n] and not halted[b, n]:
-                t, f = s[b, n], feed[b, n]
+            t, f = s[b, n], feed[b, n]
+            fed = f[F_ON] > 0.5
+            # with a feed, a robot without a fresh estimate faces the course in place
+            search = fed and (not track[b, n] or t[LOST_TIME] > p[COAST_TIME])
+            if track[b, n] and not halted[b, n] and not search:
                 course = (t[COURSE], t[COURSE_RATE], t[COURSE_SPEED], 0.0, 0.0)
-                if f[F_ON] > 0.5:
+                if fed:
                     course = (f[F_HEADING], f[F_RATE], f[F_SPEED], f[F_LATERAL], f[F_TILT])
                 forward, turn = _drive(o, fields, law, g, limits[n], p, s, track, b, n, course)
+            elif search and not halted[b, n]:
+                w = g[G_HEADING] * wrap(f[F_HEADING] - t[THETA]) / limits[n, W_MAX]
+                turn = max(-g[G_MAX_TURN], min(g[G_MAX_TURN], w))
             pan = _pan(o, fields, g, limits[n], p, s, track, b, n, forward, turn)
             out[b, n, 0] = _clip(np.float32(forward))
             out[b, n, 1] = _clip(np.float32(turn))

@@ -128,6 +128,25 @@ def test_feed_falls_back_when_the_leader_goes_quiet() -> None:
     assert all(f == 0 for f in flags[13:])
 
 
+def test_a_follower_without_an_estimate_faces_the_broadcast_course() -> None:
+    """Not detecting its target: it stands still, or with a feed turns in place to the course."""
+    env = _env(5)
+    obs, _ = env.reset(seed=1)
+    detected = formation_env.envs.layout.obs_index("detected")
+    blind = {a: o.copy() for a, o in obs.items()}
+    blind["Ubu"][detected] = 0.0
+    ubu = env.possible_agents.index("Ubu")
+    feed = np.zeros((1, len(env.possible_agents), 6))
+    feed[0, ubu, :2] = (1.0, 0.5)  # the formation has turned 0.5 rad to the left
+    plain = make_policy("dynamic", env).controller.act(blind)["Ubu"]
+    fed = make_policy("dynamic", env).controller.act(blind, feed=feed)["Ubu"]
+    assert plain[0] == plain[1] == 0.0
+    limit = env.options.dynamics[ubu].max_turn_rate
+    assert fed[0] == 0.0 and fed[1] == pytest.approx(min(1.0, 2.0 * 0.5 / limit), rel=1e-6)
+    feed[0, ubu, 1] = -0.2
+    assert make_policy("dynamic", env).controller.act(blind, feed=feed)["Ubu"][1] < 0.0
+
+
 def test_exchange_keeps_the_protocols_messages() -> None:
     env = _env(20)
     policy = make_policy("dynamic", env, feed_forward=True)
