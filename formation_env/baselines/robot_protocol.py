@@ -136,7 +136,8 @@ class RobotProtocol:
         self._stop()
         team.initiators.append(self.name)
         wait = Wait(self.epoch, self.name, edge, self._others)
-        if variant in _TIMEOUT_VARIANTS or self.name == team.coordinator:
+        coordinator = variant == "centralized" and self.name == team.coordinator
+        if variant in _TIMEOUT_VARIANTS or coordinator:  # no acknowledgement awaited
             team.env.broadcast(self.name, wait)
         elif variant == "dynamic-ack":
             self._reliable(("wait", self.epoch), wait, set(self._others))

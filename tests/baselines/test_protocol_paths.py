@@ -560,3 +560,31 @@ def test_the_protocol_runs_with_the_config_given_and_its_overrides() -> None:
     assert SwitchingProtocol(env, config).config == config
     changed = SwitchingProtocol(env, config, give_up=7, coordinator="Ubu").config
     assert changed == dataclasses.replace(config, give_up=7, coordinator="Ubu")
+
+
+# --------------------------------------- dynamic-ack: the reset leader loses too
+def test_ack_the_reset_leader_collects_acknowledgements_once_it_follows() -> None:
+    """In line-5-type4 r0 loses its only edge (a table step of 1 removes it) and takes the
+    lead from r2, which now follows r1. Then r2 and r3 lose their targets on the same
+    step. r2, the leader at reset, is a robot like any other in ``dynamic-ack``: its WAIT
+    is retransmitted until acknowledged and it decides only on every acknowledgement, so
+    the switch holds both losses and every table records both."""
+    faults = [Fault("dead-sensor", "r0", start=1.0)]
+    env, protocol, obs = make(
+        "dynamic-ack", scenario="line-5-type4", faults=faults, table_step=Fraction(1)
+    )
+    sent = _recording(env, protocol)
+
+    def edit(step: int, observations: dict[str, np.ndarray]) -> None:
+        if step == 60:
+            observations["r2"][FRAMES_LOST] = observations["r3"][FRAMES_LOST] = 12
+
+    drive(env, protocol, obs, 100, edit=edit)
+    first, second = protocol.stats.events
+    assert first.leader == "r0" and sorted(second.initiators) == ["r2", "r3"]
+    commits = {(p.epoch, p.losses) for _, _, p in sent if isinstance(p, Commit)}
+    lost = (LostEdge(2, 1, 5), LostEdge(3, 2, 5))
+    assert commits == {(0, (LostEdge(0, 1, 2),)), (1, lost)}
+    for robot in protocol.robots.values():
+        assert all(robot.table.entry(*edge) == 1 for edge in lost), robot.name
+    assert protocol.stats.disagreements == 0 and protocol.graphs_agree()
