@@ -588,3 +588,21 @@ def test_ack_the_reset_leader_collects_acknowledgements_once_it_follows() -> Non
     for robot in protocol.robots.values():
         assert all(robot.table.entry(*edge) == 1 for edge in lost), robot.name
     assert protocol.stats.disagreements == 0 and protocol.graphs_agree()
+
+
+# ---------------------------------------------------- timeout variants' traffic
+@pytest.mark.parametrize("variant", ["static", "dynamic"])
+def test_timeout_variants_send_each_wait_once_and_nothing_else(variant: str) -> None:
+    """Nothing is acknowledged in the timeout variants: every message is a WAIT, sent
+    once, even in switches that re-select the leader (every robot affected)."""
+    faults = [Fault("dead-sensor", "r0", start=1.0), Fault("blind", "r3", 1.0, 3.0)]
+    env, protocol, obs = make(variant, scenario="line-5-type4", faults=faults)
+    sent = _recording(env, protocol)
+    _run(env, protocol, obs, 150)
+    assert protocol.stats.switches >= 2
+    if variant == "dynamic":
+        assert env.leader == "r0" and set(protocol.stats.events[-1].affected) == set(env.agents)
+    assert sent and all(isinstance(p, Wait) for _, _, p in sent)
+    copies = [(p.sender, p.epoch, step) for step, _, p in sent]
+    assert len({(s, e) for s, e, _ in copies}) == len(copies)  # one copy each
+    assert not any(r.outbox for r in protocol.robots.values())
