@@ -131,6 +131,10 @@ def test_an_unacknowledged_wait_is_retransmitted_every_retransmit_steps_until_gi
     assert all(p.sender == "Shayke" for _, p in waits)
     assert all(p.to == frozenset({"Poli"}) for _, p in waits[1:])
     assert protocol.stats.switches == 1 and protocol.graphs_agree()
+    # a robot answers the copies meant for it, and only those: Gavri and Ubu the first
+    # broadcast, Poli (whose answers are lost) every copy
+    acks = [p.sender for _, p in sent if isinstance(p, Ack) and (p.kind, p.epoch) == ("wait", 0)]
+    assert sorted(acks) == sorted(["Gavri", "Ubu"] + ["Poli"] * len(waits))
 
 
 def test_a_commit_is_retransmitted_to_a_silent_robot_after_every_robot_moved_on() -> None:
@@ -369,6 +373,8 @@ def test_centralized_each_robot_acknowledges_the_graph_once_it_holds_its_edge() 
     graphs = [(step, p) for step, _, p in sent if isinstance(p, GraphUpdate)]
     assert len(graphs) == 1
     published = graphs[0][0]
+    (wait,) = [step for step, s, p in sent if isinstance(p, Wait)]
+    assert published == wait + 2 + 10  # delivered (latency 1), then the timeout
     acks = [(step, s, p) for step, s, p in sent if isinstance(p, Ack) and p.kind == "graph"]
     # one acknowledgement from each other robot, for the graph's epoch, to the coordinator
     assert sorted(s for _, s, _ in acks) == ["Poli", "Shayke", "Ubu"]
@@ -606,3 +612,48 @@ def test_timeout_variants_send_each_wait_once_and_nothing_else(variant: str) -> 
     copies = [(p.sender, p.epoch, step) for step, _, p in sent]
     assert len({(s, e) for s, e, _ in copies}) == len(copies)  # one copy each
     assert not any(r.outbox for r in protocol.robots.values())
+
+
+# ------------------------------------------------- centralized: lost WAITs, mute
+def test_centralized_a_wait_reaches_the_coordinator_on_a_retransmitted_copy() -> None:
+    """The first copy of Shayke's WAIT never reaches the coordinator; the copy sent
+    ``retransmit`` steps later does, and the coordinator publishes ``timeout`` after it."""
+    env, protocol, obs = make("centralized", faults=[Fault("blind", "Shayke", 1.0, 1.5)])
+    sent = _recording(env, protocol)
+    gavri = protocol.robots["Gavri"]
+    handle = gavri.handle
+    missed: list[Any] = []
+
+    def lossy(message: Any) -> None:
+        if isinstance(message.payload, Wait) and not missed:
+            missed.append(message.payload)
+            return
+        handle(message)
+
+    gavri.handle = lossy  # type: ignore[method-assign]
+    _run(env, protocol, obs, 60)
+    waits = [step for step, _, p in sent if isinstance(p, Wait)]
+    graphs = [step for step, _, p in sent if isinstance(p, GraphUpdate)]
+    assert missed and waits[1] - waits[0] == 3  # (a third copy crosses the acknowledgement)
+    assert graphs[0] == waits[1] + 2 + 10
+    (event,) = protocol.stats.events
+    assert event.initiators == ("Shayke",) and event.agreed
+
+
+def test_centralized_a_muted_coordinator_leaves_the_team_waiting_twice_give_up() -> None:
+    """Nobody hears the coordinator: the robots that stopped for Shayke's loss wait
+    ``2 * give_up`` steps for a graph that never comes, then move on unchanged."""
+    give_up = 20
+    faults = [Fault("mute", "Gavri", start=0.0), Fault("blind", "Shayke", 1.0, 1.5)]
+    env, protocol, obs = make("centralized", faults=faults, give_up=give_up)
+    initial = dict(env.assignment)
+    waited = dict.fromkeys(env.agents, 0)
+
+    def each(step: int, waiting: frozenset[str]) -> None:
+        for name in waiting:
+            waited[name] += 1
+
+    drive(env, protocol, obs, 100, each)
+    assert all(waited[name] == 2 * give_up for name in ("Ubu", "Poli", "Shayke")), waited
+    assert dict(env.assignment) == initial
+    assert not any(r.waiting for r in protocol.robots.values())
