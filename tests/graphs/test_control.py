@@ -358,6 +358,40 @@ def test_legal_leaders_of_a_large_one_way_chain_match_networkx(isolated):
     assert legal_leaders(mg) == expected == ([] if isolated else [44])
 
 
+def test_edges_measure_separation_and_bearing_from_follower_to_target():
+    """Separation (mm) and bearing (degrees, to the left) of each edge, from the scenario's
+    positions; Poli sees Gavri 400 mm away at 10 degrees in the thesis's diamond."""
+    import math
+
+    from formation_env.presets import preset
+
+    scenario = preset("aibo-diamond")
+    at = {r.name: (float(r.position[0]), float(r.position[1])) for r in scenario.formation.robots}
+    edges = control_graph(monitoring_multigraph(scenario)).edges()
+    assert [e.follower for e in edges] == ["Ubu", "Poli", "Shayke"]
+    for e in edges:
+        dx, dy = at[e.target][0] - at[e.follower][0], at[e.target][1] - at[e.follower][1]
+        assert e.separation == pytest.approx(math.hypot(dx, dy), abs=1e-9)
+        assert e.bearing == pytest.approx(math.degrees(math.atan2(dy, dx)), abs=1e-9)
+    poli = edges[1]
+    assert poli.separation == pytest.approx(400.0, abs=0.01)
+    assert poli.bearing == pytest.approx(10.0, abs=0.001)
+
+
+def test_social_graph_toward_an_illegal_leader_fails_as_the_individual_one_does():
+    """A leader that some robot cannot reach: both objectives raise, naming that leader
+    and the robots that cannot monitor it (not the best leader's)."""
+    from formation_env.graphs import social_control_graph
+    from formation_env.presets import preset
+
+    mg = monitoring_multigraph(preset("aibo-diamond"))
+    assert legal_leaders(mg) == [mg.names.index("Gavri")]
+    for build in (control_graph, social_control_graph):
+        with pytest.raises(NoLegalControlGraphError) as info:
+            build(mg, "Shayke")
+        assert (info.value.leader, info.value.unreachable) == ("Shayke", ["Gavri", "Ubu", "Poli"])
+
+
 def test_unknown_leader_is_a_scenario_error():
     from formation_env.presets import preset
 

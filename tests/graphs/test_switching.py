@@ -48,6 +48,50 @@ def test_affected_set_follows_edges_backwards():
     assert chain.followers_of(ids["Shayke"]) == []
 
 
+def test_affected_set_names_the_argument_of_an_unknown_robot():
+    chain = control_graph(monitoring_multigraph(preset("aibo-diamond")))
+    for robot in ("Nobody", 9):
+        with pytest.raises(ScenarioError) as info:
+            affected_set(chain, [robot])
+        assert info.value.field == "robots"
+
+
+def test_table_keeps_its_own_frozen_copy_of_the_entries():
+    given = {(0, 1, 0): Fraction(1, 4)}
+    table = ImpossibleMonitoringTable(given)
+    given[(0, 1, 0)] = Fraction(1, 2)
+    given[(2, 1, 0)] = Fraction(1)
+    assert dict(table.entries) == {(0, 1, 0): Fraction(1, 4)}
+    assert table.entry(0, 1, 0) == Fraction(1, 4) and table.entry(2, 1, 0) == 0
+    with pytest.raises(TypeError):
+        table.entries[(0, 1, 0)] = Fraction(1)  # type: ignore[index]
+
+
+def test_reassignment_keeps_the_edges_of_unaffected_robots_even_when_not_optimal():
+    """Algorithm 9 re-chooses only the affected robots: a given (non-optimal) edge of a
+    robot the loss does not reach stays, and the result is an individual-objective graph."""
+    mg = monitoring_multigraph(preset("aibo-diamond"))
+    ids = {name: i for i, name in enumerate(mg.names)}
+    # Shayke follows Ubu (optimal: Gavri); Poli, which loses Gavri, is the only one affected
+    given = evaluate_control_graph(
+        mg, {"Ubu": ("Gavri", 0), "Poli": ("Gavri", 0), "Shayke": ("Ubu", 0)}, "Gavri"
+    )
+    assert given.legal and control_graph(mg, "Gavri").target[ids["Shayke"]] == ids["Gavri"]
+    table = ImpossibleMonitoringTable().record_loss(ids["Poli"], ids["Gavri"], 0)
+    new = reassign_targets(mg, given, ["Poli"], table)
+    assert new.objective == "individual" and new.legal
+    assert new.target[ids["Shayke"]] == ids["Ubu"] and new.sensor[ids["Shayke"]] == 0
+    assert new.target[ids["Ubu"]] == ids["Gavri"]
+    # Shayke sees Ubu and Poli at equal cost and hops: the tie-break would pick Ubu (lower
+    # id), but with no loss no one is affected and the given Poli stays
+    tie = evaluate_control_graph(
+        mg, {"Ubu": ("Gavri", 0), "Poli": ("Gavri", 0), "Shayke": ("Poli", 0)}, "Gavri"
+    )
+    assert tie.path_cost[ids["Shayke"]] == control_graph(mg, "Gavri").path_cost[ids["Ubu"]] * 2
+    again = reassign_targets(mg, tie, [], ImpossibleMonitoringTable())
+    assert _same(again, tie) and again.target[ids["Shayke"]] == ids["Poli"]
+
+
 def test_table_grows_with_losses_and_one_removes_the_edge():
     mg = monitoring_multigraph(preset("aibo-diamond"))
     s, g = mg.names.index("Shayke"), mg.names.index("Gavri")
