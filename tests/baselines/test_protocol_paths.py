@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from test_protocol import ZERO, drive, make
 
+import formation_env as fe
 from formation_env.baselines.messages import (
     Ack,
     Applied,
@@ -27,8 +28,10 @@ from formation_env.baselines.messages import (
     Wait,
 )
 from formation_env.baselines.protocol import SwitchingProtocol
+from formation_env.baselines.robot_protocol import MOVING
 from formation_env.envs import layout
-from formation_env.world.config import Fault
+from formation_env.errors import ScenarioError
+from formation_env.world.config import ChannelConfig, Fault
 
 FRAMES_LOST = layout.obs_index("frames_lost")
 INBOX = layout.obs_index("inbox")
@@ -657,3 +660,19 @@ def test_centralized_a_muted_coordinator_leaves_the_team_waiting_twice_give_up()
     assert all(waited[name] == 2 * give_up for name in ("Ubu", "Poli", "Shayke")), waited
     assert dict(env.assignment) == initial
     assert not any(r.waiting for r in protocol.robots.values())
+
+
+def test_a_timeout_within_the_latency_is_refused_with_both_numbers() -> None:
+    env = fe.parallel_env("aibo-diamond", channel=ChannelConfig(latency=3))
+    with pytest.raises(ScenarioError) as info:
+        SwitchingProtocol(env, timeout=3)
+    assert str(info.value) == "timeout: must exceed the channel latency (3 steps), got 3"
+
+
+@pytest.mark.parametrize("variant", ["dynamic", "dynamic-ack", "centralized"])
+def test_every_instance_starts_moving_with_nothing_pending(variant: str) -> None:
+    _, protocol, _ = make(variant)
+    for robot in protocol.robots.values():
+        assert robot.state == MOVING and not robot.waiting and robot.epoch == 0
+        assert robot.pending == {} and robot.outbox == {}
+        assert robot.timer is None and robot.late is None
