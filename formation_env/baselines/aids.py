@@ -57,8 +57,10 @@ reachable window, ``view_margin`` inside its edges.
 lag: how far it is from its slot as it estimates it,
 ``lag = |p_i + R(theta) c - p_j|`` with ``p_i`` its estimate of its target,
 ``p_j`` itself, ``c = -s_d (cos b_d, sin b_d)`` and ``theta`` the course it
-uses (m; zero without a track). The leader takes the largest fresh report
-``L`` and aims at the speed fraction
+uses (m; zero without a track); with ``lag_along`` only how far the slot lies
+ahead along the course, ``(p_i + R(theta) c - p_j) . (cos theta, sin theta)``
+(a robot beside its slot needs the formation to move on to get there). The
+leader takes the largest fresh report ``L`` and aims at the speed fraction
 ``1 - (1 - min_leader_speed) * clip((L - lag_tolerance) / lag_span, 0, 1)``.
 It moves its fraction there by at most ``leader_rate * dt`` a step; the env
 then drives it at that fraction of its course speed
@@ -242,7 +244,7 @@ class FormationAids:
         self._step += 1
 
     def _lag(self, i: int, row: np.ndarray) -> float:
-        """Follower ``i``'s distance from its slot, m (0 without a track)."""
+        """Follower ``i``'s distance from its slot (or how far behind it), m (0 without a track)."""
         if not self.bank.has_track[0, i]:
             return 0.0
         r = self.bank.state[0, i]
@@ -252,7 +254,7 @@ class FormationAids:
         cx, cy = -s_d * math.cos(b_d), -s_d * math.sin(b_d)
         ex = r[k.PX] + c * cx - s * cy - r[k.X]
         ey = r[k.PY] + s * cx + c * cy - r[k.Y]
-        return math.hypot(ex, ey)
+        return c * ex + s * ey if self.gains.lag_along else math.hypot(ex, ey)
 
     def _slow(self, env: Any, leader: int) -> None:
         """The leader's speed fraction from its fresh lag reports, rate-limited, set in the env."""

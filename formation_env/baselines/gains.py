@@ -63,10 +63,12 @@ class ControllerGains:
             channel latency; older, a follower falls back to its own estimate, s.
         formation_feedback: Formation aid: followers report their lag and the
             leader slows down while they lag.
-        lag_tolerance: Lag (m, behind the slot along the course) the leader ignores.
+        lag_tolerance: Lag (m) the leader ignores.
         lag_span: Lag beyond ``lag_tolerance`` at which the leader is slowest, m.
         min_leader_speed: Slowest leader, as a fraction of the course speed, in [0, 1].
         leader_rate: Fastest change of the leader's speed fraction, 1/s.
+        lag_along: Followers report how far behind their slots they are along
+            the course instead of their distance from them.
 
         turn_aware: Formation aid: with a fresh leader message, the tracker
             predicts the target along the formation's arc (its velocity turns
@@ -111,6 +113,7 @@ class ControllerGains:
     lag_span: float = 0.15
     min_leader_speed: float = 0.4
     leader_rate: float = 0.5
+    lag_along: bool = False
     turn_aware: bool = False
     slot_heading: bool = False
 
@@ -149,7 +152,7 @@ class ControllerGains:
             "min_leader_speed": (0.0, True, 1.0, True),
             "leader_rate": (0.0, False, math.inf, False),
         }
-        for name in SWITCHES:
+        for name in (*SWITCHES, "lag_along"):
             if not isinstance(getattr(self, name), bool):
                 raise ScenarioError(name, f"expected true or false, got {getattr(self, name)!r}")
         for name, (low, low_closed, high, high_closed) in bounds.items():

@@ -187,6 +187,31 @@ def test_formation_feedback_slows_the_leader_only_while_followers_lag() -> None:
     assert lead == 0
 
 
+@pytest.mark.parametrize("along", [False, True])
+def test_lag_is_the_distance_from_the_slot_or_how_far_behind_it(along: bool) -> None:
+    from formation_env.baselines import kernels as k
+
+    env = _env(5)
+    obs, _ = env.reset(seed=0)
+    policy = make_policy("dynamic", env, formation_feedback=True, lag_along=along)
+    assert policy.aids is not None
+    i = env.possible_agents.index("Ubu")
+    row = obs["Ubu"]
+    layout = formation_env.envs.layout
+    s_d, b_d = row[layout.obs_index("desired_separation")], row[layout.obs_index("desired_bearing")]
+    bank = policy.controller.batch.bank
+    bank.has_track[0, i] = True
+    r = bank.state[0, i]
+    for slot, expected in (((0.0, 0.2), (0.2, 0.0)), ((0.3, 0.0), (0.3, 0.3))):
+        # own place (0, 0) facing the course (0 rad); the target where the slot is ``slot``
+        r[k.X] = r[k.Y] = r[k.COURSE] = 0.0
+        r[k.PX] = slot[0] + s_d * np.cos(b_d)
+        r[k.PY] = slot[1] + s_d * np.sin(b_d)
+        assert policy.aids._lag(i, row) == pytest.approx(expected[along], abs=1e-6)
+    bank.has_track[0, i] = False
+    assert policy.aids._lag(i, row) == 0.0
+
+
 def test_leader_speed_api_scales_the_course_speed() -> None:
     env = _env(50, course="straight-6m")
     with pytest.raises(ScenarioError, match="set_leader_speed"):
