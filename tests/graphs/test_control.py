@@ -392,6 +392,18 @@ def test_social_graph_toward_an_illegal_leader_fails_as_the_individual_one_does(
         assert (info.value.leader, info.value.unreachable) == ("Shayke", ["Gavri", "Ubu", "Poli"])
 
 
+def test_a_lone_robot_leads_itself_under_both_objectives():
+    from formation_env.graphs import social_control_graph
+
+    lone = _line(1, isolated=False)
+    mg = monitoring_multigraph(lone)  # type: ignore[arg-type]
+    assert legal_leaders(mg) == [0]
+    for build, objective in ((control_graph, "individual"), (social_control_graph, "social")):
+        graph = build(mg)
+        assert (graph.leader, graph.objective, graph.legal) == (0, objective, True)
+        assert graph.edges() == [] and graph.total_cost == 0
+
+
 def test_unknown_leader_is_a_scenario_error():
     from formation_env.presets import preset
 
