@@ -18,6 +18,7 @@ import pytest
 from test_protocol import ZERO, drive, make
 
 import formation_env as fe
+from formation_env.baselines import protocol_team
 from formation_env.baselines.messages import (
     Ack,
     Applied,
@@ -676,3 +677,19 @@ def test_every_instance_starts_moving_with_nothing_pending(variant: str) -> None
         assert robot.state == MOVING and not robot.waiting and robot.epoch == 0
         assert robot.pending == {} and robot.outbox == {}
         assert robot.timer is None and robot.late is None
+
+
+def test_the_reassignment_memo_given_is_used_and_starts_afresh_when_full() -> None:
+    """A memo passed as ``reassign_memo`` holds the team's Algorithm 9 results; one that
+    holds ``_MEMO_SIZE`` entries is dropped before the next is added."""
+    memo: dict[Any, Any] = {("earlier", i): None for i in range(protocol_team._MEMO_SIZE)}
+    env, protocol, obs = make("dynamic", reassign_memo=memo)
+
+    def edit(step: int, observations: dict[str, np.ndarray]) -> None:
+        if step == 5:
+            observations["Shayke"][FRAMES_LOST] = 12
+
+    drive(env, protocol, obs, 30, edit=edit)
+    assert protocol.stats.switches == 1
+    (graph,) = memo.values()
+    assert all(r.graph is graph for r in protocol.robots.values())
