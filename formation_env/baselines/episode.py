@@ -24,11 +24,8 @@ key                        unit   meaning
 ``big_losses``             count  runs longer than the big-loss threshold
 ``cycle_steps``            steps  steps in which the robots' edges held a cycle
 ``disagreements``          count  switches after which robots held different graphs
-``leader_slowdown``        1      mean over steps of ``1 -`` the leader's speed
-                                  fraction (``env.leader_speed``): the fraction of
-                                  course speed given up by formation feedback (0 when
-                                  the leader drives at its course speed throughout;
-                                  the extra time is in ``course_time_s``)
+``leader_slowdown``        1      mean over steps of ``1 - env.leader_speed``: the
+                                  fraction of course speed given up (formation aids)
 ``hidden_target_steps``    count  follower-steps whose target was within the sensor's
                                   range and field of view but hidden by a robot's
                                   body or an obstacle
@@ -165,11 +162,7 @@ class EpisodeRecorder:
     _last: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     def record(self, infos: Mapping[str, Mapping[str, Any]], leader_speed: float = 1.0) -> None:
-        """Add one step's ``infos`` (as ``env.step`` returned them).
-
-        ``leader_speed`` is the fraction of its course speed the leader drove
-        at in that step (``env.leader_speed``, in [0, 1]).
-        """
+        """Add one step's ``infos`` (as ``env.step`` returned them) and ``env.leader_speed``."""
         if not infos:
             return
         self.steps += 1
