@@ -663,11 +663,21 @@ def test_centralized_a_muted_coordinator_leaves_the_team_waiting_twice_give_up()
     assert not any(r.waiting for r in protocol.robots.values())
 
 
-def test_a_timeout_within_the_latency_is_refused_with_both_numbers() -> None:
+def test_bad_protocol_arguments_are_refused_with_what_would_do() -> None:
     env = fe.parallel_env("aibo-diamond", channel=ChannelConfig(latency=3))
-    with pytest.raises(ScenarioError) as info:
-        SwitchingProtocol(env, timeout=3)
-    assert str(info.value) == "timeout: must exceed the channel latency (3 steps), got 3"
+    fields = sorted(f.name for f in dataclasses.fields(ProtocolConfig))
+    robots = env.possible_agents
+    for kwargs, message in [
+        ({"timeout": 3}, "timeout: must exceed the channel latency (3 steps), got 3"),
+        ({"speed": 3}, f"speed: unknown protocol parameter; parameters are {fields}"),
+        (
+            {"timeout": 5, "coordinator": "Nobody"},
+            f"coordinator: no robot is called 'Nobody'; robots are {robots}",
+        ),
+    ]:
+        with pytest.raises(ScenarioError) as info:
+            SwitchingProtocol(env, **kwargs)
+        assert str(info.value) == message
 
 
 @pytest.mark.parametrize("variant", ["dynamic", "dynamic-ack", "centralized"])
