@@ -263,3 +263,23 @@ def test_bad_switch_values_and_the_batched_runner() -> None:
         run_scripted_batch(
             "dynamic", "aibo-diamond", "turns", [0], policy_params={"turn_aware": True}
         )
+
+
+def test_the_protocol_still_gets_its_messages_with_the_aids_on() -> None:
+    """Leader states and lag reports share the channel; the switching protocol still switches."""
+    runs = [
+        run_scripted(
+            "dynamic",
+            "aibo-diamond",
+            "straight-6m",
+            faults=["stuck-pan:Shayke:30@2"],
+            seed=0,
+            max_cycles=300,
+            policy_params=params,
+        )
+        for params in ({}, {"feed_forward": True, "formation_feedback": True})
+    ]
+    for result in runs:
+        assert result.metrics["switches"] >= 1 and result.metrics["disagreements"] == 0
+        assert result.final_assignment["Shayke"] == ("Ubu", "head")
+    assert runs[0].metrics["leader_slowdown"] == 0.0 < runs[1].metrics["leader_slowdown"]
