@@ -570,6 +570,7 @@ def test_the_protocol_runs_with_the_config_given_and_its_overrides() -> None:
     assert SwitchingProtocol(env, config).config == config
     changed = SwitchingProtocol(env, config, give_up=7, coordinator="Ubu").config
     assert changed == dataclasses.replace(config, give_up=7, coordinator="Ubu")
+    assert SwitchingProtocol(env, config, big_loss=5).big_loss == 5
 
 
 # --------------------------------------- dynamic-ack: the reset leader loses too
@@ -667,14 +668,15 @@ def test_bad_protocol_arguments_are_refused_with_what_would_do() -> None:
     env = fe.parallel_env("aibo-diamond", channel=ChannelConfig(latency=3))
     fields = sorted(f.name for f in dataclasses.fields(ProtocolConfig))
     robots = env.possible_agents
-    for kwargs, message in [
+    cases: list[tuple[dict[str, Any], str]] = [
         ({"timeout": 3}, "timeout: must exceed the channel latency (3 steps), got 3"),
         ({"speed": 3}, f"speed: unknown protocol parameter; parameters are {fields}"),
         (
             {"timeout": 5, "coordinator": "Nobody"},
             f"coordinator: no robot is called 'Nobody'; robots are {robots}",
         ),
-    ]:
+    ]
+    for kwargs, message in cases:
         with pytest.raises(ScenarioError) as info:
             SwitchingProtocol(env, **kwargs)
         assert str(info.value) == message
@@ -687,6 +689,39 @@ def test_every_instance_starts_moving_with_nothing_pending(variant: str) -> None
         assert robot.state == MOVING and not robot.waiting and robot.epoch == 0
         assert robot.pending == {} and robot.outbox == {}
         assert robot.timer is None and robot.late is None
+    assert protocol.active is False and protocol.big_loss == 11  # the env's
+
+
+@pytest.mark.parametrize("step", [0, 1])
+def test_a_loss_is_declared_on_the_step_it_is_first_seen(step: int) -> None:
+    env, protocol, obs = make("dynamic-ack")
+
+    def edit(now: int, observations: dict[str, np.ndarray]) -> None:
+        if now == step:
+            observations["Shayke"][FRAMES_LOST] = 12
+
+    drive(env, protocol, obs, 30, edit=edit)
+    (event,) = protocol.stats.events
+    assert (event.start_step, event.initiators) == (step, ("Shayke",))
+
+
+def test_a_loss_seen_while_waiting_in_the_first_steps_is_declared_later() -> None:
+    """Shayke's loss at step 0 stops Ubu from step 2 on; Ubu's own loss at step 3 is
+    seen while it waits, declared once it moves again, and recorded by every table."""
+    env, protocol, obs = make("dynamic-ack")
+
+    def edit(now: int, observations: dict[str, np.ndarray]) -> None:
+        if now == 0:
+            observations["Shayke"][FRAMES_LOST] = 12
+        if now == 3:
+            observations["Ubu"][FRAMES_LOST] = 12
+
+    waiting: list[frozenset[str]] = []
+    drive(env, protocol, obs, 60, lambda now, w: waiting.append(w), edit)
+    assert "Ubu" in waiting[2]  # it waits when its loss is seen
+    assert [n for e in protocol.stats.events for n in e.initiators] == ["Shayke", "Ubu"]
+    for robot in protocol.robots.values():
+        assert dict(robot.table.entries) == {(3, 0, 0): Fraction(1, 4), (1, 0, 0): Fraction(1, 4)}
 
 
 def test_the_reassignment_memo_given_is_used_and_starts_afresh_when_full() -> None:
