@@ -442,6 +442,35 @@ def test_ack_an_initiator_learns_a_loss_from_its_acknowledgement_alone() -> None
     assert protocol.stats.switches == 1 and protocol.graphs_agree()
 
 
+def test_ack_a_loss_known_from_its_wait_alone_is_committed_after_give_up() -> None:
+    """Ubu and Poli lose Gavri on the same step, and every acknowledgement Poli sends Ubu
+    is lost. Ubu gives up on Poli after ``give_up`` steps and commits with the loss it
+    knows from Poli's WAIT: both losses reach every table."""
+    env, protocol, obs = make("dynamic-ack", give_up=20)
+    sent = _recording(env, protocol)
+    ubu = protocol.robots["Ubu"]
+    handle = ubu.handle
+
+    def lossy(message: Any) -> None:
+        if not (isinstance(message.payload, Ack) and message.payload.sender == "Poli"):
+            handle(message)
+
+    ubu.handle = lossy  # type: ignore[method-assign]
+
+    def edit(step: int, observations: dict[str, np.ndarray]) -> None:
+        if step == 5:
+            observations["Ubu"][FRAMES_LOST] = observations["Poli"][FRAMES_LOST] = 12
+
+    drive(env, protocol, obs, 60, edit=edit)
+    lost = (LostEdge(1, 0, 0), LostEdge(2, 0, 0))
+    commits = [(step, p) for step, _, p in sent if isinstance(p, Commit)]
+    assert commits and all(p.sender == "Ubu" and p.losses == lost for _, p in commits)
+    assert commits[0][0] == 5 + 20  # once Ubu gave up on Poli's acknowledgement
+    for robot in protocol.robots.values():
+        assert {k for k, v in robot.table.entries.items() if v} == set(lost), robot.name
+    assert protocol.stats.disagreements == 0 and protocol.graphs_agree()
+
+
 def test_ack_a_late_wait_is_answered_with_the_receivers_loss_of_that_switch() -> None:
     """A copy of a WAIT of switch 0 reaching robots at epoch 1 is acknowledged with the
     edge each lost in switch 0 (Shayke's, to Gavri over its head), or none."""
@@ -720,6 +749,9 @@ def test_a_loss_seen_while_waiting_in_the_first_steps_is_declared_later() -> Non
     drive(env, protocol, obs, 60, lambda now, w: waiting.append(w), edit)
     assert "Ubu" in waiting[2]  # it waits when its loss is seen
     assert [n for e in protocol.stats.events for n in e.initiators] == ["Shayke", "Ubu"]
+    # one stretch of waiting, two recomputations: the affected robots of both
+    (event,) = protocol.stats.events
+    assert event.affected == ("Ubu", "Shayke")
     for robot in protocol.robots.values():
         assert dict(robot.table.entries) == {(3, 0, 0): Fraction(1, 4), (1, 0, 0): Fraction(1, 4)}
 
