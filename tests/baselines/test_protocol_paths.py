@@ -318,7 +318,7 @@ def test_a_busy_step_asks_only_the_robots_flagged_with_mail(variant: str) -> Non
     assert protocol.busy_step(none, none) == []  # nobody read the WAIT
     assert not any(r.waiting or r.pending for r in protocol.robots.values())
     assert protocol.busy_step(none, [True, False, True, False]) == [0, 2]
-    assert protocol.busy_step(none) == [0, 1, 2]  # Ubu's copy was still there
+    assert protocol.busy_step(none, [True] * 4) == [0, 1, 2]  # Ubu's copy was still there
     assert set(protocol.robots["Ubu"].pending) == {"Shayke"}
 
 
@@ -689,6 +689,7 @@ def test_centralized_a_muted_coordinator_leaves_the_team_waiting_twice_give_up()
 
     drive(env, protocol, obs, 100, each)
     assert all(waited[name] == 2 * give_up for name in ("Ubu", "Poli", "Shayke")), waited
+    assert protocol.stats.waiting_steps == sum(waited.values())  # robot-steps spent waiting
     assert dict(env.assignment) == initial
     assert not any(r.waiting for r in protocol.robots.values())
 
