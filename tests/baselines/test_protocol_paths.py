@@ -771,3 +771,45 @@ def test_the_reassignment_memo_given_is_used_and_starts_afresh_when_full() -> No
     assert protocol.stats.switches == 1
     (graph,) = memo.values()
     assert all(r.graph is graph for r in protocol.robots.values())
+
+
+def test_centralized_the_configured_coordinator_collects_and_publishes() -> None:
+    """With ``coordinator="Poli"`` (not the leader) Poli collects Shayke's WAIT and alone
+    publishes the graph, which the others acknowledge to it."""
+    faults = [Fault("blind", "Shayke", 1.0, 1.5)]
+    env, protocol, obs = make("centralized", faults=faults, coordinator="Poli")
+    sent = _recording(env, protocol)
+    _run(env, protocol, obs, 60)
+    graphs = [(s, p) for _, s, p in sent if isinstance(p, GraphUpdate)]
+    assert graphs and all(s == p.sender == "Poli" for s, p in graphs)
+    acks = {(s, p.to) for _, s, p in sent if isinstance(p, Ack) and p.kind == "graph"}
+    assert acks == {("Gavri", "Poli"), ("Ubu", "Poli"), ("Shayke", "Poli")}
+    assert protocol.stats.switches == 1 and protocol.graphs_agree()
+
+
+def test_a_stretch_of_waiting_without_recomputation_is_no_switch() -> None:
+    """A WAIT no instance sent (injected, as from Shayke) stops the others; no COMMIT
+    follows, so they move on unchanged after ``2 * give_up`` steps. No instance
+    recomputed: the stretch is not counted as a switch, before or after a real one."""
+    give_up = 10
+    env, protocol, obs = make("dynamic-ack", give_up=give_up)
+    others = frozenset({"Gavri", "Ubu", "Poli"})
+
+    def stray(epoch: int) -> None:
+        nonlocal obs
+        waited = protocol.stats.waiting_steps
+        env.broadcast("Shayke", Wait(epoch, "Shayke", LostEdge(3, 0, 0), others))
+        obs = drive(env, protocol, obs, 30)
+        assert protocol.stats.waiting_steps - waited == 3 * 2 * give_up
+        assert not any(r.waiting for r in protocol.robots.values())
+
+    def edit(step: int, observations: dict[str, np.ndarray]) -> None:
+        if step == 5:
+            observations["Shayke"][FRAMES_LOST] = 12
+
+    stray(0)
+    assert protocol.stats.switches == 0 and not protocol.stats.events
+    obs = drive(env, protocol, obs, 30, edit=edit)
+    assert protocol.stats.switches == 1
+    stray(1)
+    assert protocol.stats.switches == 1 and len(protocol.stats.events) == 1
