@@ -813,3 +813,35 @@ def test_a_stretch_of_waiting_without_recomputation_is_no_switch() -> None:
     assert protocol.stats.switches == 1
     stray(1)
     assert protocol.stats.switches == 1 and len(protocol.stats.events) == 1
+
+
+def test_centralized_a_loss_is_judged_before_the_steps_graph_moves_the_robot_on() -> None:
+    """Ubu misses Shayke's WAIT and keeps moving. On the step the coordinator's graph
+    reaches it, its observation shows a loss of the edge it still holds: the loss is
+    judged on that edge, before the graph moves it on, so Ubu declares it."""
+    env, protocol, obs = make("centralized", faults=[Fault("blind", "Shayke", 1.0, 1.5)])
+    sent = _recording(env, protocol)
+    ubu = protocol.robots["Ubu"]
+    handle = ubu.handle
+
+    def lossy(message: Any) -> None:
+        if not isinstance(message.payload, Wait):
+            handle(message)
+
+    ubu.handle = lossy  # type: ignore[method-assign]
+    declared = _count_declarations(protocol)
+    pulse = None
+    for step in range(40):
+        obs = {a: o.copy() for a, o in obs.items()}
+        if step == pulse:
+            assert not ubu.waiting and ubu.epoch == 0
+            obs["Ubu"][FRAMES_LOST] = 12
+        protocol.step(obs)
+        if pulse is None and any(isinstance(p, GraphUpdate) for _, _, p in sent):
+            pulse = step + 2  # the graph reaches Ubu then (latency 1)
+        obs, *_ = env.step(dict.fromkeys(env.agents, ZERO))
+    assert pulse is not None and ubu.epoch == 1
+    assert declared["Ubu"] == 1
+    assert [(s, p.epoch) for step, s, p in sent if isinstance(p, Wait) and step == pulse] == [
+        ("Ubu", 0)
+    ]
