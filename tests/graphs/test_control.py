@@ -272,7 +272,8 @@ def test_evaluate_reports_illegal_graphs():
     cycle = evaluate_control_graph(
         mg, {"Shayke": ("Ubu", 0), "Ubu": ("Poli", 0), "Poli": ("Ubu", 0)}, "Gavri"
     )
-    assert not cycle.legal and "path to the leader" in cycle.problems[0]
+    assert not cycle.legal
+    assert cycle.problems == ("robots without a path to the leader Gavri: Ubu, Poli, Shayke",)
     missing = evaluate_control_graph(mg, {"Gavri": ("Ubu", 0), "Ubu": ("Gavri", 0)}, "Gavri")
     assert not missing.legal
     assert any("must not follow" in p for p in missing.problems)
@@ -398,10 +399,26 @@ def test_a_lone_robot_leads_itself_under_both_objectives():
     lone = _line(1, isolated=False)
     mg = monitoring_multigraph(lone)  # type: ignore[arg-type]
     assert legal_leaders(mg) == [0]
+    assert mg.source.dtype == mg.target.dtype == mg.sensor.dtype == "int64"
     for build, objective in ((control_graph, "individual"), (social_control_graph, "social")):
         graph = build(mg)
         assert (graph.leader, graph.objective, graph.legal) == (0, objective, True)
         assert graph.edges() == [] and graph.total_cost == 0
+
+
+def test_a_formation_without_edges_has_typed_empty_arrays_and_no_leader():
+    import numpy as np
+
+    from formation_env.scenario import Formation, Robot, Scenario
+
+    line = _line(2, isolated=False)
+    apart = Formation((Robot("a", "t", (0, 0)), Robot("b", "t", (0, 3000))))
+    mg = monitoring_multigraph(Scenario("apart", line.robot_types, apart))  # type: ignore[attr-defined]
+    assert mg.num_edges == 0 and mg.edges() == []
+    assert mg.source.dtype == mg.target.dtype == mg.sensor.dtype == np.int64
+    assert legal_leaders(mg) == []
+    with pytest.raises(NoLegalControlGraphError):
+        control_graph(mg)
 
 
 def test_unknown_leader_is_a_scenario_error():
