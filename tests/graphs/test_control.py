@@ -391,6 +391,10 @@ def test_social_graph_toward_an_illegal_leader_fails_as_the_individual_one_does(
         with pytest.raises(NoLegalControlGraphError) as info:
             build(mg, "Shayke")
         assert (info.value.leader, info.value.unreachable) == ("Shayke", ["Gavri", "Ubu", "Poli"])
+        assert str(info.value) == (
+            "leader: no legal control graph with leader Shayke: "
+            "Gavri, Ubu, Poli cannot monitor it, directly or through others"
+        )
 
 
 def test_a_lone_robot_leads_itself_under_both_objectives():
@@ -419,6 +423,44 @@ def test_a_formation_without_edges_has_typed_empty_arrays_and_no_leader():
     assert legal_leaders(mg) == []
     with pytest.raises(NoLegalControlGraphError):
         control_graph(mg)
+
+
+def test_all_pairs_labels_of_a_small_team_are_every_leaders_labels():
+    """Up to 40 robots the packed labels toward every leader come from min-plus squaring;
+    each column equals the labels toward that leader, and the result is cached."""
+    from formation_env.graphs.labels import all_pairs_labels
+    from formation_env.presets import preset
+
+    for name in ("aibo-diamond", "stairs-9-mixed"):
+        mg = monitoring_multigraph(preset(name))
+        n = mg.num_robots
+        dense = all_pairs_labels(mg)
+        assert dense is not None and dense.shape == (n, n)
+        for leader in range(n):
+            packed = [
+                -1 if lab is None else int(lab[0] * mg.scale) * n + lab[1]
+                for lab in labels(mg, leader)
+            ]
+            assert dense[:, leader].tolist() == packed
+        assert all_pairs_labels(mg) is dense
+
+
+def test_labels_too_large_for_floats_are_not_called_exact():
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from formation_env.graphs.labels import exact_in_float
+
+    def fake(n: int, largest: int) -> object:
+        w = np.array([largest], dtype=np.int64)
+        return SimpleNamespace(num_robots=n, pair_minimum=(None, None, w, None))
+
+    n = 10
+    fits = (2**53 - 2 * n - 1) // (n * n)  # the largest w with n * (w * n + 1) + n < 2**53
+    assert exact_in_float(fake(n, fits))  # type: ignore[arg-type]
+    assert not exact_in_float(fake(n, fits + 1))  # type: ignore[arg-type]
+    assert not exact_in_float(fake(n, 2**50))  # type: ignore[arg-type]
 
 
 def test_unknown_leader_is_a_scenario_error():
