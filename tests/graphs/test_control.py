@@ -327,14 +327,14 @@ def test_evaluate_lists_every_problem_and_names_bad_fields():
     assert str(info.value) == "Shayke.sensor: Shayke has no sensor 'eye'"
 
 
-def _line(count: int, isolated: bool) -> object:
+def _line(count: int, isolated: bool, cost: str = "0.1") -> object:
     """``count`` robots 300 mm apart on a line, each seeing only the one ahead of it
     (one-way edges); with ``isolated``, one more robot far away that sees no one."""
     from formation_env.scenario import CostEntry, Formation, Robot, RobotType, Scenario, Sensor
 
     eye = Sensor(
         "eye",
-        [CostEntry("[0, 400]", "0.1")],  # type: ignore[arg-type]
+        [CostEntry("[0, 400]", cost)],  # type: ignore[arg-type]
         [CostEntry("[-10, 10]", "0")],  # type: ignore[arg-type]
         [CostEntry("[0, 0]", "0")],  # type: ignore[arg-type]
     )
@@ -395,6 +395,21 @@ def test_social_graph_toward_an_illegal_leader_fails_as_the_individual_one_does(
             "leader: no legal control graph with leader Shayke: "
             "Gavri, Ubu, Poli cannot monitor it, directly or through others"
         )
+
+
+@pytest.mark.parametrize("cost", ["0.1", "1000.000000000001"])
+def test_label_matrix_of_a_large_chain_is_exact_in_both_arithmetics(cost):
+    """Past 40 robots the labels come from Dijkstra: in floats when the packed labels fit
+    (0.1) and in exact integers when they do not (a cost with 12 decimals); robot v of the
+    chain is 44 - v hops from its head, and the isolated robot is UNREACHABLE exactly."""
+    from formation_env.graphs.labels import UNREACHABLE, exact_in_float, label_matrix
+
+    mg = monitoring_multigraph(_line(45, True, cost))  # type: ignore[arg-type]
+    n, (w,) = mg.num_robots, set(mg.weight.tolist())
+    assert exact_in_float(mg) == (cost == "0.1")
+    row = label_matrix(mg, [44])[0].tolist()
+    assert row[:45] == [(44 - v) * w * n + (44 - v) for v in range(45)]
+    assert row[45] == UNREACHABLE
 
 
 def test_a_lone_robot_leads_itself_under_both_objectives():
