@@ -4,7 +4,7 @@ Reads ``mutmut results --all true`` (one ``name: status`` line per mutant, the
 name starting with the module's dotted path) and prints a table: per module
 the mutants killed (by a failing test or a timeout), survived, and not
 checked (no test reaches the function, or mutmut skipped it), and the score
-killed / (killed + survived + equivalent). A survivor listed in
+killed / (killed + survived). A survivor listed in
 ``equivalent-mutants.txt`` (beside this file) with the reason it changes no
 behaviour counts as equivalent. Exit status 1 when a module scores below
 ``--aim`` percent (default 90), so the target can gate a job.
@@ -78,14 +78,15 @@ def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
 def print_table(counts: dict[str, Counter[str]], aim: float, interval: bool = False) -> int:
     """Print the score per module; 1 if a module scores below ``aim`` percent, else 0.
 
-    ``score`` is killed / (killed + survived + equivalent), the share the aim
-    is judged on; ``non-eq.`` leaves the mutants listed as equivalent out.
-    Mutants no test reaches (``other``) are in neither. With ``interval``
-    (the mutants are a random sample) the score's Wilson 95% interval follows.
+    ``score`` is the mutation score, killed / (killed + survived): mutants
+    listed as equivalent change no behaviour and are left out, as are those no
+    test reaches (``other``). ``with eq.`` counts the equivalent ones as
+    survivors, a lower bound. With ``interval`` (the mutants are a random
+    sample) the score's Wilson 95% interval follows.
     """
     print(
         f"{'module':40s} {'killed':>7s} {'survived':>9s} {'equivalent':>11s} "
-        f"{'other':>6s} {'score':>7s} {'non-eq.':>8s}"
+        f"{'other':>6s} {'score':>7s} {'with eq.':>9s}"
     )
     below = []
     for module in sorted(counts):
@@ -94,12 +95,12 @@ def print_table(counts: dict[str, Counter[str]], aim: float, interval: bool = Fa
         survived = sum(c[s] for s in SURVIVED)
         same = c["equivalent"]
         other = sum(c.values()) - killed - survived - same
-        judged = killed + survived + same
+        judged = killed + survived
         score = 100.0 * killed / judged if judged else float("nan")
-        non_eq = 100.0 * killed / (killed + survived) if killed + survived else float("nan")
+        lower = 100.0 * killed / (judged + same) if judged + same else float("nan")
         row = (
             f"{module:40s} {killed:7d} {survived:9d} {same:11d} {other:6d} "
-            f"{score:6.1f}% {non_eq:7.1f}%"
+            f"{score:6.1f}% {lower:8.1f}%"
         )
         if interval:
             low, high = wilson(killed, judged)

@@ -62,12 +62,12 @@ def test_listed_survivors_count_as_equivalent_and_lower_the_score(tmp_path: Path
     counts = score.tally(score.mark_equivalent(lines, names))
     c = counts["formation_env.x"]
     assert (c["killed"], c["survived"], c["equivalent"], c["no tests"]) == (2, 1, 1, 1)
-    # judged on killed / (killed + survived + equivalent) = 2 / 4
-    assert score.print_table(counts, aim=50.0) == 0
-    assert score.print_table(counts, aim=50.1) == 1
+    # judged on killed / (killed + survived) = 2 / 3; with the equivalent one, 2 / 4
+    assert score.print_table(counts, aim=66.6) == 0
+    assert score.print_table(counts, aim=66.7) == 1
     out = capsys.readouterr().out.splitlines()
-    assert out[1].split()[1:] == ["2", "1", "1", "1", "50.0%", "66.7%"]
-    assert out[-1] == "below 50%: formation_env.x"
+    assert out[1].split()[1:] == ["2", "1", "1", "1", "66.7%", "50.0%"]
+    assert out[-1] == "below 67%: formation_env.x"
 
 
 def test_group_config_replaces_only_the_mutmut_table() -> None:
