@@ -397,7 +397,7 @@ def test_social_graph_toward_an_illegal_leader_fails_as_the_individual_one_does(
         )
 
 
-@pytest.mark.parametrize("cost", ["0.1", "1000.000000000001"])
+@pytest.mark.parametrize("cost", ["0.1", "1000.000000000001", "100000000.000000000001"])
 def test_label_matrix_of_a_large_chain_is_exact_in_both_arithmetics(cost):
     """Past 40 robots the labels come from Dijkstra: in floats when the packed labels fit
     (0.1) and in exact integers when they do not (a cost with 12 decimals); robot v of the
