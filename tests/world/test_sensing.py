@@ -296,6 +296,21 @@ def test_obstacle_segments() -> None:
         assert (not clear[0]) == blocked and (not clear[1]) == blocked, segment
 
 
+def test_line_of_sight_takes_integer_coordinates_as_floats() -> None:
+    """Grid coordinates given as Python ints (or an int array) are positions in metres like
+    any other: the answers equal those of the same coordinates as floats."""
+    positions = [[0, 0], [4, 0], [2, 0], [0, 6]]
+    targets = np.array([1, 0, -1, 1])
+    radii = np.array([0.5, 0.5, 0.5, 0.5])
+    segments = [[[3, -1], [3, 1]]]
+    as_float = line_of_sight(
+        np.array(positions, dtype=float), radii, targets, np.array(segments, dtype=float)
+    )
+    for given in (positions, np.array(positions)):
+        got = line_of_sight(given, radii, targets, segments)  # type: ignore[arg-type]
+        assert got.tolist() == as_float.tolist() == [False, False, False, True]
+
+
 def test_line_of_sight_matches_brute_force() -> None:
     rng = np.random.default_rng(7)
     for _ in range(40):
