@@ -9,12 +9,12 @@ observations, or (as message loss would) dropped copies of chosen messages.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 from fractions import Fraction
 from typing import Any
 
 import numpy as np
 import pytest
+from test_ack_losses import _count_declarations
 from test_protocol import ZERO, drive, make
 
 import formation_env as fe
@@ -36,20 +36,6 @@ from formation_env.world.config import ChannelConfig, Fault
 
 FRAMES_LOST = layout.obs_index("frames_lost")
 INBOX = layout.obs_index("inbox")
-
-
-def _count_declarations(protocol: SwitchingProtocol) -> dict[str, int]:
-    """Wrap every robot's ``lose`` to count the losses it declares."""
-    counts = dict.fromkeys(protocol.robots, 0)
-    for name, robot in protocol.robots.items():
-        lose = robot.lose
-
-        def counted(edge: Any, name: str = name, lose: Callable[[Any], None] = lose) -> None:
-            counts[name] += 1
-            lose(edge)
-
-        robot.lose = counted  # type: ignore[method-assign]
-    return counts
 
 
 def _run(
@@ -103,26 +89,32 @@ def test_a_deferred_edge_of_a_relost_robot_is_retaken_when_its_target_applied(
     assert not any(r.outbox for r in protocol.robots.values()) and not protocol.active
 
 
+def _recording(env: Any, protocol: SwitchingProtocol) -> list[tuple[int, str, Any]]:
+    """Wrap ``env.broadcast``: every payload sent, with its step and sender."""
+    sent: list[tuple[int, str, Any]] = []
+    broadcast = env.broadcast
+
+    def record(sender: str, payload: Any) -> None:
+        sent.append((protocol._team.step, sender, payload))
+        broadcast(sender, payload)
+
+    env.broadcast = record
+    return sent
+
+
 # ------------------------------------------------------------- retransmission
 def _muted_poli() -> tuple[SwitchingProtocol, list[tuple[int, Any]], list[bool]]:
     """Poli is muted (it hears everything, nobody hears it); Shayke goes blind. Every
     payload sent with its step, and per step whether the protocol was active."""
     faults = [Fault("mute", "Poli", start=0.0), Fault("blind", "Shayke", 1.0, 1.5)]
     env, protocol, obs = make("dynamic-ack", faults=faults, retransmit=4, give_up=30)
-    sent: list[tuple[int, Any]] = []
-    broadcast = env.broadcast
-
-    def record(sender: str, payload: Any) -> None:
-        sent.append((protocol._team.step, payload))
-        broadcast(sender, payload)
-
-    env.broadcast = record
+    sent = _recording(env, protocol)
     active = []
     for _ in range(110):
         protocol.step(obs)
         active.append(protocol.active)
         obs, *_ = env.step(dict.fromkeys(env.agents, ZERO))
-    return protocol, sent, active
+    return protocol, [(step, payload) for step, _, payload in sent], active
 
 
 def test_an_unacknowledged_wait_is_retransmitted_every_retransmit_steps_until_give_up() -> None:
@@ -365,14 +357,7 @@ def test_centralized_each_robot_acknowledges_the_graph_once_it_holds_its_edge() 
     env, protocol, obs = make(
         "centralized", faults=[Fault("blind", "Shayke", 1.0, 1.5)], retransmit=6
     )
-    sent: list[tuple[int, str, Any]] = []
-    broadcast = env.broadcast
-
-    def record(sender: str, payload: Any) -> None:
-        sent.append((protocol._team.step, sender, payload))
-        broadcast(sender, payload)
-
-    env.broadcast = record
+    sent = _recording(env, protocol)
     _run(env, protocol, obs, 60)
     graphs = [(step, p) for step, _, p in sent if isinstance(p, GraphUpdate)]
     assert len(graphs) == 1
@@ -390,19 +375,6 @@ def test_centralized_each_robot_acknowledges_the_graph_once_it_holds_its_edge() 
 
 
 # ------------------------------------------- dynamic-ack: a loss known from an ack
-def _recording(env: Any, protocol: SwitchingProtocol) -> list[tuple[int, str, Any]]:
-    """Wrap ``env.broadcast``: every payload sent, with its step and sender."""
-    sent: list[tuple[int, str, Any]] = []
-    broadcast = env.broadcast
-
-    def record(sender: str, payload: Any) -> None:
-        sent.append((protocol._team.step, sender, payload))
-        broadcast(sender, payload)
-
-    env.broadcast = record
-    return sent
-
-
 def test_ack_an_initiator_learns_a_loss_from_its_acknowledgement_alone() -> None:
     """Ubu and Poli lose Gavri on the same step, and every copy of Poli's WAIT to Ubu is
     lost. Ubu learns Poli's loss from Poli's acknowledgement of Ubu's WAIT (it carries
