@@ -248,18 +248,16 @@ class SwitchingProtocol:
         Returns:
             The robots that must stand still this step.
         """
-        team = self._team
-        rows = [observations.get(name) for name in team.names]
+        names = self._team.names
+        rows = [observations.get(name) for name in names]
         lost = [row is not None and self._lost(row) for row in rows]
         if inboxes is None:
             mail = [row is not None and row[_INBOX] > 0 for row in rows]
         else:
-            names = team.names
             mail = [row is not None and bool(inboxes.get(names[i])) for i, row in enumerate(rows)]
         if not self._active and not any(lost[i] or mail[i] for i in range(len(rows))):
             self.idle_step(self.env.has_cycle)
             return frozenset()
-        names = team.names
         if inboxes is None:
             return frozenset(names[i] for i in self.busy_step(lost))
         return frozenset(names[i] for i in self.busy_step(lost, mail, inboxes))
