@@ -86,7 +86,7 @@ from formation_env.envs import layout
 from formation_env.world.angles import wrap
 from formation_env.world.channel import Message
 
-__all__ = ["FormationAids", "LagReport", "LeaderState", "aids_on"]
+__all__ = ["FormationAids", "LagReport", "LeaderState", "aids_on", "switches_on"]
 
 Floats = npt.NDArray[np.float64]
 
@@ -124,9 +124,14 @@ class LagReport:
     lag: float
 
 
+def switches_on(gains: ControllerGains) -> list[str]:
+    """The formation aids switched on in ``gains``, in :data:`SWITCHES` order."""
+    return [name for name in SWITCHES if getattr(gains, name)]
+
+
 def aids_on(gains: ControllerGains) -> bool:
     """Whether any formation aid of ``gains`` is switched on."""
-    return any(getattr(gains, name) for name in SWITCHES)
+    return bool(switches_on(gains))
 
 
 class FormationAids:

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from formation_env.baselines.aids import aids_on
+from formation_env.baselines.aids import switches_on
 from formation_env.baselines.batch_controller import BatchFormationController
 from formation_env.baselines.batch_kernels import (
     FLOAT_SUMS,
@@ -33,7 +33,6 @@ from formation_env.baselines.episode import (
     _LeaderSums,
     _Sums,
 )
-from formation_env.baselines.gains import SWITCHES
 from formation_env.baselines.policy import split_params
 from formation_env.baselines.protocol import SwitchingProtocol
 from formation_env.baselines.protocol_team import ReassignMemo
@@ -230,8 +229,8 @@ class ScriptedTeams:
         self.controller = BatchFormationController(
             list(core.names), options.dt, options.dynamics, core.num_teams, **gains
         )
-        if aids_on(self.controller.gains):
-            on = [name for name in SWITCHES if getattr(self.controller.gains, name)]
+        on = switches_on(self.controller.gains)
+        if on:
             raise ScenarioError(
                 on[0],
                 "the batched scripted runner does not run the formation aids yet; "
