@@ -53,7 +53,7 @@ class BatchFormationController:
         agents: The robots' names.
         dt: Control step, s.
         num_teams: ``B``.
-        observation_size: Length of one robot's observation vector (18).
+        observation_size: Length of one robot's observation vector (22).
         bank: Every robot's tracker state, ``(B, N, ...)`` arrays.
         edges: ``(B, N, 6)`` float64, the edge each robot saw last.
         has_edge: ``(B, N)`` bool, whether ``edges`` holds one (False after a reset).
@@ -141,7 +141,7 @@ class BatchFormationController:
         """Actions of every robot of every team; call once per env step.
 
         Args:
-            observations: ``(B, N, 18)`` observation vectors (float32 as the env gives them).
+            observations: ``(B, N, 22)`` observation vectors (float32 as the env gives them).
             halted: ``(B, N)`` bool, robots told to stop and wait (they keep panning).
             active: ``(B, N)`` bool, robots to act for (default all); the others
                 keep their state untouched and get zeros.

@@ -75,7 +75,7 @@ class TeamGraphs:
         legal: ``(B,)`` whether every follower has a path to the leader.
         cyclic: ``(B,)`` whether some robots follow each other round.
         limits: The active sensors' limits.
-        static_obs: ``(B, N, 18)`` observation columns fixed by the graph.
+        static_obs: ``(B, N, 22)`` observation columns fixed by the graph.
     """
 
     def __init__(self, scenario: Scenario, num_teams: int) -> None:

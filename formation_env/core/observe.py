@@ -1,7 +1,8 @@
 """What the agents of every team observe, and the global state, as batch arrays.
 
 The per-agent observation layout is :data:`formation_env.envs.layout.OBSERVATION`
-(18 float32 values); the state's per-robot block is
+(22 float32 values: the sensor's reading, the control graph's edge, the
+proximity ring's gaps); the state's per-robot block is
 :data:`formation_env.envs.layout.STATE_PER_ROBOT` (10 values, then the leader's id).
 """
 
@@ -13,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.envs import layout
+from formation_env.kernels.events import fill_proximity
 from formation_env.kernels.steps import fill_observations
 
 if TYPE_CHECKING:
@@ -39,9 +41,17 @@ _COLUMNS = np.array(
     dtype=np.int64,
 )
 
+_PROXIMITY = np.array(
+    [
+        layout.obs_index(name)
+        for name in ("obstacle_gap", "obstacle_bearing", "robot_gap", "robot_bearing")
+    ],
+    dtype=np.int64,
+)
+
 
 def observations(batch: TeamBatch) -> npt.NDArray[np.float32]:
-    """``(B, N, 18)`` float32: every agent's observation of this step."""
+    """``(B, N, 22)`` float32: every agent's observation of this step."""
     out = np.empty(batch.graphs.static_obs.shape, dtype=np.float32)
     fill_observations(
         batch.graphs.static_obs,
@@ -56,6 +66,11 @@ def observations(batch: TeamBatch) -> npt.NDArray[np.float32]:
         _COLUMNS,
         out,
     )
+    w, shapes = batch.world, batch.events.shapes
+    fill_proximity(
+        w._positions, w._headings, batch.radii, shapes.edges, shapes.parts, shapes.boxes,
+        layout.PROXIMITY_RANGE, _PROXIMITY, out,
+    )  # fmt: skip
     return out
 
 

@@ -17,7 +17,7 @@ each follower's desired separation and bearing come from its current edge.
 Action (per agent): ``Box(-1, 1, (3,))``, scaled to the robot type's limits:
 forward speed, turn rate, pan rate of the active sensor.
 
-Observation (per agent): ``Box`` of 18 float32 values.
+Observation (per agent): ``Box`` of 22 float32 values.
 
 OBSERVATION_TABLE
 

@@ -17,6 +17,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "OBSERVATION",
+    "OBSERVATION_SIZE",
+    "PROXIMITY_RANGE",
     "STATE_PER_ROBOT",
     "Field",
     "obs_index",
@@ -40,6 +42,15 @@ _PI = math.pi
 _FAR = 1000.0  # m: beyond any sensor range or arena
 _FAST = 100.0  # m/s or rad/s: beyond any robot's limits
 _MANY = 1e9  # steps or messages
+
+PROXIMITY_RANGE = 0.3
+"""Range of the proximity ring, m: gaps to obstacles and robots are seen up to this far.
+
+A ring of short-range distance sensors (infrared or sonar, as on most small
+robots) around the body. Its readings (``obstacle_gap``, ``robot_gap``) are
+gaps between surfaces, so 0 means touching; nothing within range reads as
+the range itself with bearing 0.
+"""
 
 OBSERVATION: tuple[Field, ...] = (
     Field("detected", 0, 1, "-", "1 when the target was detected this step"),
@@ -70,6 +81,22 @@ OBSERVATION: tuple[Field, ...] = (
     Field(
         "fov_max", -2 * _PI, 2 * _PI, "rad", "upper edge of the field of view from the sensor axis"
     ),
+    Field(
+        "obstacle_gap",
+        0,
+        PROXIMITY_RANGE,
+        "m",
+        "gap from the body to the nearest obstacle or arena wall (the proximity range when none)",
+    ),
+    Field("obstacle_bearing", -_PI, _PI, "rad", "bearing of that nearest point from the heading"),
+    Field(
+        "robot_gap",
+        0,
+        PROXIMITY_RANGE,
+        "m",
+        "gap from the body to the nearest other robot's body (the proximity range when none)",
+    ),
+    Field("robot_bearing", -_PI, _PI, "rad", "bearing of that robot's centre from the heading"),
 )
 
 STATE_PER_ROBOT: tuple[str, ...] = (
@@ -85,6 +112,9 @@ STATE_PER_ROBOT: tuple[str, ...] = (
     "target id (-1: none)",
 )
 """Per-robot block of ``state()``, robots in id order; the leader's id follows the blocks."""
+
+OBSERVATION_SIZE = len(OBSERVATION)
+"""Length of one agent's observation vector (22)."""
 
 _INDEX = {f.name: i for i, f in enumerate(OBSERVATION)}
 

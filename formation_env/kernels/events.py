@@ -17,15 +17,21 @@ step, with a tolerance ``tol`` in metres:
 A pair counts once per contact: when it touches now and did not at the last
 step (kept in ``touching``). The arrays are packed into few arguments: the
 call itself costs more than the loop for one team. Units: m.
+
+:func:`fill_proximity` writes the proximity ring's readings into the
+observations: per robot the gap to the nearest obstacle and to the nearest
+other robot, with their bearings.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-__all__ = ["record_events"]
+__all__ = ["fill_proximity", "record_events"]
 
 F = npt.NDArray[np.float64]
 I = npt.NDArray[np.int64]  # noqa: E741
@@ -130,3 +136,106 @@ def record_events(
                 touching[b, i, n + k] = now
         if count:
             counts[b, n] += begun
+
+
+@njit(cache=True)
+def fill_proximity(
+    pos: F,
+    heading: F,
+    body: F,
+    edges: F,
+    parts: I,
+    boxes: F,
+    reach: float,
+    columns: I,
+    out: npt.NDArray[np.float32],
+) -> None:
+    """Every robot's proximity-ring readings into its observation row.
+
+    For robot ``i`` the nearest obstacle (or wall) and the nearest other
+    robot: the gap between the surfaces (centre distance less the body
+    radius and the edge's radius, or the other robot's radius; 0 when
+    touching or inside a solid polygon) and the bearing from the heading of
+    the nearest point (of the other robot: its centre). A gap beyond
+    ``reach`` reads as ``reach`` with bearing 0.
+
+    Args:
+        pos: ``(B, N, 2)`` robot centres, m.
+        heading: ``(B, N)`` headings, rad.
+        body: ``(N,)`` body radii, m.
+        edges: ``(E, 5)`` the obstacles' edges (as :func:`record_events` takes them).
+        parts: ``(K, 3)`` per obstacle its first edge, its end and whether it is solid.
+        boxes: ``(K, 4)`` the obstacles' bounding boxes, m.
+        reach: The proximity range, m.
+        columns: Indices of ``obstacle_gap``, ``obstacle_bearing``,
+            ``robot_gap`` and ``robot_bearing`` in an observation row.
+        out: ``(B, N, W)`` float32 observations, those four columns written.
+    """
+    teams, n = pos.shape[0], pos.shape[1]
+    for b in range(teams):
+        for i in range(n):
+            x, y = pos[b, i, 0], pos[b, i, 1]
+            far = reach + body[i]
+            best, bx, by = reach, 0.0, 0.0
+            for k in range(parts.shape[0]):
+                if (
+                    x < boxes[k, 0] - far
+                    or x > boxes[k, 2] + far
+                    or y < boxes[k, 1] - far
+                    or y > boxes[k, 3] + far
+                ):
+                    continue
+                inside = False
+                near, nx, ny = math.inf, 0.0, 0.0
+                for e in range(parts[k, 0], parts[k, 1]):
+                    ax, ay = edges[e, 0], edges[e, 1]
+                    ex, ey = edges[e, 2] - ax, edges[e, 3] - ay
+                    px, py = x - ax, y - ay
+                    length2 = ex * ex + ey * ey
+                    t = 0.0
+                    if length2 > 0.0:
+                        t = min(1.0, max(0.0, (px * ex + py * ey) / length2))
+                    dx, dy = ax + t * ex - x, ay + t * ey - y
+                    gap = math.sqrt(dx * dx + dy * dy) - body[i] - edges[e, 4]
+                    if gap < near:
+                        near, nx, ny = gap, dx, dy
+                    if (ay > y) != (edges[e, 3] > y) and x < ax + (y - ay) * ex / ey:
+                        inside = not inside
+                if inside and parts[k, 2] == 1:
+                    near = -1.0  # inside a solid polygon: touching, towards its nearest edge
+                if near < best:
+                    best, bx, by = near, nx, ny
+            _write(out, b, i, columns[0], columns[1], best, bx, by, heading[b, i], reach)
+            best, bx, by = reach, 0.0, 0.0
+            for j in range(n):
+                if j == i:
+                    continue
+                dx, dy = pos[b, j, 0] - x, pos[b, j, 1] - y
+                gap = math.sqrt(dx * dx + dy * dy) - body[i] - body[j]
+                if gap < best:
+                    best, bx, by = gap, dx, dy
+            _write(out, b, i, columns[2], columns[3], best, bx, by, heading[b, i], reach)
+
+
+@njit(cache=True)
+def _write(
+    out: npt.NDArray[np.float32],
+    b: int,
+    i: int,
+    column: int,
+    angle_column: int,
+    gap: float,
+    dx: float,
+    dy: float,
+    heading: float,
+    reach: float,
+) -> None:
+    """One proximity reading (gap at ``column``, bearing at ``angle_column``) into ``out[b, i]``."""
+    if gap >= reach:
+        out[b, i, column] = np.float32(reach)
+        out[b, i, angle_column] = 0.0
+        return
+    bearing = math.atan2(dy, dx) - heading
+    bearing = math.pi - (math.pi - bearing) % (2.0 * math.pi)
+    out[b, i, column] = np.float32(max(0.0, gap))
+    out[b, i, angle_column] = np.float32(bearing)

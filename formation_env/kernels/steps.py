@@ -3,7 +3,7 @@
 :func:`count_losses` and :func:`fill_observations` do, robot by robot, what
 :class:`formation_env.core.TeamBatch` documents for a step after sensing: a
 follower's run of lost frames, the little and big losses it completes, the
-last reading held while lost, and the 18 observation values (float32).
+last reading held while lost, and the 22 observation values (float32).
 """
 
 from __future__ import annotations
@@ -88,7 +88,7 @@ def fill_observations(
     columns: I,
     out: npt.NDArray[np.float32],
 ) -> None:
-    """Every robot's observation vector into ``out`` (``(B, N, 18)`` float32).
+    """Every robot's observation vector into ``out`` (``(B, N, 22)`` float32).
 
     ``static`` holds the columns fixed by the control graph; ``columns`` gives
     the indices of detected, separation, bearing, pan, frames_lost, speed,

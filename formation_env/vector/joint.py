@@ -57,13 +57,13 @@ class JointControlVectorEnv(gymnasium.vector.VectorEnv[FloatArray, npt.NDArray[A
     """``num_envs`` teams, each driven by one flat action (centralised control).
 
     Per team, as :class:`~formation_env.wrappers.joint.JointControlEnv`:
-    observation ``18 N`` float32 values (robot ``i``'s at ``18 i .. 18 i + 17``),
+    observation ``22 N`` float32 values (robot ``i``'s at ``22 i .. 22 i + 21``),
     action ``3 N`` values in [-1, 1] (robot ``i``'s forward speed, turn rate
     and pan rate at ``3 i .. 3 i + 2``), reward the mean of the robots'
     rewards (minus the mean position error, in metres), computed in float64
     exactly as the single env does.
 
-    :meth:`step` returns ``obs (B, 18 N) float32``, ``rewards (B,) float64``,
+    :meth:`step` returns ``obs (B, 22 N) float32``, ``rewards (B,) float64``,
     ``terminations (B,)``, ``truncations (B,)`` and ``infos``: the arrays of
     :meth:`FormationVectorEnv.step <formation_env.vector.FormationVectorEnv.step>`
     (``infos[key][b]`` is team ``b``'s). Autoreset follows Gymnasium's
@@ -101,7 +101,7 @@ class JointControlVectorEnv(gymnasium.vector.VectorEnv[FloatArray, npt.NDArray[A
         ...     vectorization_mode="vector_entry_point", scenario="aibo-diamond")
         >>> obs, infos = envs.reset(seed=0)
         >>> obs.shape, envs.action_space.shape
-        ((3, 72), (3, 12))
+        ((3, 88), (3, 12))
     """
 
     metadata = _METADATA
@@ -153,7 +153,7 @@ class JointControlVectorEnv(gymnasium.vector.VectorEnv[FloatArray, npt.NDArray[A
             options: ``{"reset_mask": (B,) bool}`` resets only those teams.
 
         Returns:
-            ``obs (B, 18 N) float32`` and the infos arrays.
+            ``obs (B, 22 N) float32`` and the infos arrays.
 
         Raises:
             ScenarioError: A bad seed, mask or option.
@@ -176,7 +176,7 @@ class JointControlVectorEnv(gymnasium.vector.VectorEnv[FloatArray, npt.NDArray[A
             actions: ``(B, 3 N)`` in [-1, 1].
 
         Returns:
-            ``(obs (B, 18 N) float32, rewards (B,) float64, terminations (B,),
+            ``(obs (B, 22 N) float32, rewards (B,) float64, terminations (B,),
             truncations (B,), infos)``; see the class docstring for autoreset.
 
         Raises:

@@ -1,10 +1,10 @@
 """stable-baselines3 ``VecEnv`` views of the batched core.
 
 * :class:`TeamVecEnv`: one env per team in the ``JointControl-v0`` view
-  (observation ``18 N``, action ``3 N``, reward the team's mean): the same
+  (observation ``22 N``, action ``3 N``, reward the team's mean): the same
   as ``DummyVecEnv`` over ``B`` :class:`~formation_env.wrappers.joint.JointControlEnv`
   with seeds ``s + b``, on one batched core.
-* :class:`AgentVecEnv`: one env per robot (``B N`` envs, observation 18,
+* :class:`AgentVecEnv`: one env per robot (``B N`` envs, observation 22,
   action 3, the robot's own reward), parameter sharing as SuperSuit's
   ``pettingzoo_env_to_vec_env_v1`` gives for PettingZoo; a team's ``done``
   is broadcast to its robots.
@@ -259,7 +259,7 @@ class _CoreVecEnv(VecEnv):
 class TeamVecEnv(_CoreVecEnv):
     """``B`` teams in the ``JointControl-v0`` view, as one SB3 ``VecEnv``.
 
-    Sub-env ``b`` is team ``b``: observation ``(18 N,)`` float32, action
+    Sub-env ``b`` is team ``b``: observation ``(22 N,)`` float32, action
     ``(3 N,)`` in [-1, 1], reward the mean of its robots' rewards (minus the
     mean position error, metres; JointControlEnv's, as float32), done when
     its episode terminates or is truncated. ``infos[b]`` holds team ``b``'s
@@ -283,7 +283,7 @@ class TeamVecEnv(_CoreVecEnv):
         >>> vec.seed(0)
         [0, 1, 2, 3]
         >>> vec.reset().shape
-        (4, 72)
+        (4, 88)
     """
 
 
@@ -291,7 +291,7 @@ class AgentVecEnv(_CoreVecEnv):
     """Every robot of ``B`` teams as its own SB3 sub-env (shared-parameter training).
 
     Sub-env ``k = b N + i`` is robot ``i`` of team ``b``: observation
-    ``(18,)`` float32, action ``(3,)`` in [-1, 1], reward the robot's
+    ``(22,)`` float32, action ``(3,)`` in [-1, 1], reward the robot's
     ``formation_v0`` reward (float32), done when its team's episode ends.
     ``infos[k]`` holds team ``b``'s slice of :class:`JointControlVectorEnv`'s
     infos, ``"agent"`` (the robot's name) and SB3's keys (see the module
@@ -311,7 +311,7 @@ class AgentVecEnv(_CoreVecEnv):
         >>> from formation_env.vector.sb3 import AgentVecEnv
         >>> vec = AgentVecEnv("aibo-diamond", num_envs=2)
         >>> vec.num_envs, vec.reset().shape
-        (8, (8, 18))
+        (8, (8, 22))
     """
 
     per_robot = True

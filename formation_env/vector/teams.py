@@ -1,7 +1,7 @@
 """``vector_env``: ``B`` teams of ``formation_v0`` stepped together on arrays.
 
 The batched front end of the core (:class:`formation_env.core.TeamBatch`):
-observations ``(B, N, 18)``, actions ``(B, N, 3)``, rewards ``(B, N)``,
+observations ``(B, N, 22)``, actions ``(B, N, 3)``, rewards ``(B, N)``,
 terminations and truncations ``(B,)``, robots in ``possible_agents`` order.
 Team ``b`` is exactly the ``formation_v0`` env with the same seed and the
 same actions, step for step.
@@ -70,9 +70,9 @@ class FormationVectorEnv:
     Attributes:
         num_envs: ``B``.
         possible_agents: The robots' names, in the order of axis 1.
-        single_observation_space: One robot's observation, ``Box`` of 18 float32.
+        single_observation_space: One robot's observation, ``Box`` of 22 float32.
         single_action_space: One robot's action, ``Box(-1, 1, (3,))``.
-        observation_space: ``Box`` of shape ``(B, N, 18)``.
+        observation_space: ``Box`` of shape ``(B, N, 22)``.
         action_space: ``Box(-1, 1, (B, N, 3))``.
         state_space: One team's global state (see :meth:`state`).
         core: The :class:`~formation_env.core.TeamBatch` it views; its
@@ -84,7 +84,7 @@ class FormationVectorEnv:
         >>> venv = formation_env.vector_env("aibo-diamond", num_envs=3, course="straight-6m")
         >>> obs, infos = venv.reset(seed=0)
         >>> obs.shape, obs.dtype
-        ((3, 4, 18), dtype('float32'))
+        ((3, 4, 22), dtype('float32'))
         >>> obs, rewards, terminations, truncations, infos = venv.step(np.zeros((3, 4, 3)))
         >>> rewards.shape, terminations.shape
         ((3, 4), (3,))

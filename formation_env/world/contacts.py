@@ -13,6 +13,10 @@ obstacle's edges (or inside a solid polygon). An obstacle is one thing, however
 many edges it has: sliding along a box past its corner stays one contact. The
 arena's four walls are four obstacles, after the course's.
 
+:func:`proximity` gives what each robot's proximity ring reads from the same
+shapes: the gap to the nearest obstacle and to the nearest other robot, with
+bearings (the observation's ``obstacle_gap`` ... ``robot_bearing``).
+
 Units are SI (metres).
 
 Example:
@@ -31,11 +35,11 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.errors import ScenarioError
-from formation_env.kernels.events import record_events
+from formation_env.kernels.events import fill_proximity, record_events
 from formation_env.world.config import Obstacle
 from formation_env.world.physics import WALL_THICKNESS
 
-__all__ = ["CONTACT_TOLERANCE", "ObstacleShapes", "touching"]
+__all__ = ["CONTACT_TOLERANCE", "ObstacleShapes", "proximity", "touching"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -151,4 +155,45 @@ def touching(
         np.zeros((1, n + 1), dtype=np.int64),
     )  # fmt: skip
     result: BoolArray = out[0]
+    return result
+
+
+def proximity(
+    positions: FloatArray,
+    headings: FloatArray,
+    radii: FloatArray,
+    shapes: ObstacleShapes,
+    reach: float,
+) -> FloatArray:
+    """Each robot's proximity-ring readings: ``(N, 4)`` float32 values as float64.
+
+    Columns: the gap (m) from the body to the nearest obstacle or wall, its
+    bearing from the heading (rad), the gap to the nearest other robot's body
+    and the bearing of that robot's centre. A gap is 0 when touching (or
+    inside a solid polygon); nothing within ``reach`` reads ``reach``, bearing 0.
+
+    Args:
+        positions: ``(N, 2)`` robot centres, m.
+        headings: ``(N,)`` headings, rad.
+        radii: ``(N,)`` body radii, m.
+        shapes: The obstacles.
+        reach: The ring's range, m.
+
+    Raises:
+        ScenarioError: An argument has the wrong shape.
+    """
+    points = np.ascontiguousarray(positions, dtype=np.float64)
+    n = points.shape[0]
+    if points.shape != (n, 2):
+        raise ScenarioError("positions", f"expected shape (N, 2), got {points.shape}")
+    for name, value in (("headings", headings), ("radii", radii)):
+        if np.shape(value) != (n,):
+            raise ScenarioError(name, f"expected shape ({n},), got {np.shape(value)}")
+    out = np.zeros((1, n, 4), dtype=np.float32)
+    fill_proximity(
+        points[None], np.asarray(headings, dtype=np.float64)[None],
+        np.ascontiguousarray(radii, dtype=np.float64), shapes.edges, shapes.parts, shapes.boxes,
+        float(reach), np.arange(4, dtype=np.int64), out,
+    )  # fmt: skip
+    result: FloatArray = out[0].astype(np.float64)
     return result

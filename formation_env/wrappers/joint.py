@@ -36,8 +36,8 @@ class JointControlEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     rate and pan rate (the per-agent action of ``formation_v0``) at indices
     ``3 i .. 3 i + 2``, robots in the scenario's order.
 
-    Observation: ``Box`` of ``18 N`` float32 values: robot ``i``'s
-    ``formation_v0`` observation at indices ``18 i .. 18 i + 17`` (the table in
+    Observation: ``Box`` of ``22 N`` float32 values: robot ``i``'s
+    ``formation_v0`` observation at indices ``22 i .. 22 i + 21`` (the table in
     :mod:`formation_env.envs.formation_v0`).
 
     Reward: the mean of the robots' rewards, i.e. minus the mean position
@@ -61,7 +61,7 @@ class JointControlEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         >>> env = gymnasium.make("formation_env/JointControl-v0", scenario="aibo-diamond")
         >>> obs, info = env.reset(seed=0)
         >>> obs.shape, env.action_space.shape
-        ((72,), (12,))
+        ((88,), (12,))
     """
 
     metadata = _METADATA

@@ -148,7 +148,11 @@ _VALUES = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False, width=32)
 
 @settings(max_examples=200, deadline=None)
 @given(
-    vectors=st.lists(st.lists(_VALUES, min_size=18, max_size=18), min_size=1, max_size=6),
+    vectors=st.lists(
+        st.lists(_VALUES, min_size=layout.OBSERVATION_SIZE, max_size=layout.OBSERVATION_SIZE),
+        min_size=1,
+        max_size=6,
+    ),
     law=st.sampled_from(["align", "l-psi", "vtp"]),
     halted=st.booleans(),
 )

@@ -11,6 +11,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.vector.utils import batch_space
 
 import formation_env
+from formation_env.envs import layout
 from formation_env.errors import ScenarioError
 from formation_env.vector.joint import JointControlVectorEnv
 from formation_env.world.config import Course
@@ -84,7 +85,7 @@ def test_team_b_is_joint_control_env_with_seed_s_plus_b(mode: AutoresetMode, sce
     for t in range(STEPS):
         _hold(t, venv.venv.core.set_paused)
         obs, rewards, terms, truncs, infos = venv.step(actions[t])
-        assert obs.dtype == np.float32 and obs.shape == (3, 18 * n)
+        assert obs.dtype == np.float32 and obs.shape == (3, layout.OBSERVATION_SIZE * n)
         assert rewards.dtype == np.float64 and terms.dtype == truncs.dtype == np.bool_
         assert venv.observation_space.contains(obs)
         np.testing.assert_array_equal(obs, np.stack(ref["obs"][t]), err_msg=f"step {t}")
@@ -155,7 +156,10 @@ def test_spaces_are_joint_control_envs_batched() -> None:
     assert venv.single_action_space == single.action_space
     assert venv.observation_space == batch_space(single.observation_space, 5)
     assert venv.action_space == batch_space(single.action_space, 5)
-    assert venv.observation_space.shape == (5, 7 * 18) and venv.action_space.shape == (5, 21)
+    assert venv.observation_space.shape == (
+        5,
+        7 * layout.OBSERVATION_SIZE,
+    ) and venv.action_space.shape == (5, 21)
     assert venv.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
     assert venv.render_mode is None and venv.render() is None
     obs, _ = venv.reset(seed=0)
@@ -185,7 +189,7 @@ def test_make_vec_builds_it_through_the_vector_entry_point() -> None:
     assert isinstance(envs, JointControlVectorEnv)
     assert envs.num_envs == 4 and envs.spec is not None and envs.spec.id == ENV_ID
     obs, _ = envs.reset(seed=0)
-    assert obs.shape == (4, 72) and envs.observation_space.contains(obs)
+    assert obs.shape == (4, 4 * layout.OBSERVATION_SIZE) and envs.observation_space.contains(obs)
     envs.action_space.seed(0)
     obs, rewards, terms, truncs, _ = envs.step(envs.action_space.sample())
     assert envs.observation_space.contains(obs)

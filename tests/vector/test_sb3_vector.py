@@ -20,6 +20,7 @@ from stable_baselines3.common.vec_env import (
 )
 
 import formation_env
+from formation_env.envs import layout
 from formation_env.errors import ScenarioError
 from formation_env.vector.sb3 import AgentVecEnv, TeamVecEnv
 from formation_env.world.config import Course
@@ -54,7 +55,7 @@ def test_team_vec_env_is_dummy_vec_env_of_joint_control_envs() -> None:
     assert vec.action_space == dummy.action_space
     assert vec.seed(4) == dummy.seed(4) == [4, 5, 6]
     obs = vec.reset()
-    assert obs.shape == (3, 72) and obs.dtype == np.float32
+    assert obs.shape == (3, 4 * layout.OBSERVATION_SIZE) and obs.dtype == np.float32
     np.testing.assert_array_equal(obs, dummy.reset())
     seen = {"terminated": 0, "truncated": 0}
     for t, action in enumerate(_actions((3, 12))):
@@ -62,7 +63,7 @@ def test_team_vec_env_is_dummy_vec_env_of_joint_control_envs() -> None:
         _hold(t, lambda b, held: dummy.envs[b].unwrapped.parallel_env.pause_leader(held))
         obs, rewards, dones, infos = vec.step(action)
         d_obs, d_rewards, d_dones, d_infos = dummy.step(action)
-        assert obs.shape == (3, 72) and obs.dtype == np.float32
+        assert obs.shape == (3, 4 * layout.OBSERVATION_SIZE) and obs.dtype == np.float32
         assert rewards.shape == (3,) and rewards.dtype == np.float32
         assert dones.shape == (3,) and dones.dtype == np.bool_
         assert isinstance(infos, list) and len(infos) == 3
@@ -114,7 +115,7 @@ def test_seeds_are_used_once_then_episodes_go_on() -> None:
 
 def test_agent_vec_env_is_every_robot_of_the_parallel_envs() -> None:
     vec = AgentVecEnv("aibo-diamond", num_envs=3, course=SHORT, max_cycles=MAX_CYCLES)
-    assert vec.num_envs == 12 and vec.observation_space.shape == (18,)
+    assert vec.num_envs == 12 and vec.observation_space.shape == (layout.OBSERVATION_SIZE,)
     assert vec.action_space.shape == (3,)
     envs = [
         formation_env.parallel_env("aibo-diamond", course=SHORT, max_cycles=MAX_CYCLES)
@@ -123,7 +124,7 @@ def test_agent_vec_env_is_every_robot_of_the_parallel_envs() -> None:
     names = envs[0].possible_agents
     assert vec.seed(7)[::4] == [7, 8, 9]
     obs = vec.reset()
-    assert obs.shape == (12, 18) and obs.dtype == np.float32
+    assert obs.shape == (12, layout.OBSERVATION_SIZE) and obs.dtype == np.float32
     reference = [env.reset(seed=7 + b)[0] for b, env in enumerate(envs)]
     np.testing.assert_array_equal(obs, np.stack([o[a] for o in reference for a in names]))
     ended = 0
@@ -131,7 +132,11 @@ def test_agent_vec_env_is_every_robot_of_the_parallel_envs() -> None:
         _hold(t, lambda b, held: vec.env_method("set_paused", held, indices=4 * b))
         _hold(t, lambda b, held: envs[b].pause_leader(held))
         obs, rewards, dones, infos = vec.step(action)
-        assert obs.shape == (12, 18) and rewards.dtype == np.float32 and dones.shape == (12,)
+        assert (
+            obs.shape == (12, layout.OBSERVATION_SIZE)
+            and rewards.dtype == np.float32
+            and dones.shape == (12,)
+        )
         for b, env in enumerate(envs):
             step = {a: action[4 * b + i] for i, a in enumerate(names)}
             p_obs, p_rew, p_term, p_trunc, _ = env.step(step)

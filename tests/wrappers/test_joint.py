@@ -8,6 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import formation_env
+from formation_env.envs import layout
 from formation_env.errors import ScenarioError
 from formation_env.registration import ENV_IDS
 from formation_env.wrappers import JointControlEnv
@@ -27,7 +28,7 @@ def test_every_id_is_registered_and_makes_its_class() -> None:
 def test_module_prefix_form_imports_the_package() -> None:
     env = gymnasium.make(f"formation_env:{ENV_ID}", scenario="stairs-9", max_cycles=5)
     obs, _ = env.reset(seed=0)
-    assert obs.shape == (9 * 18,)
+    assert obs.shape == (9 * layout.OBSERVATION_SIZE,)
     assert env.action_space.shape == (27,)
 
 
