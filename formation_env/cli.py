@@ -328,7 +328,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="fixed, static, dynamic, dynamic-ack or centralized (default: dynamic)",
     )
     run.add_argument("--scenario", default="aibo-diamond", help="preset name or scenario file")
-    run.add_argument("--course", help="straight-6m, turns or obstacles (default: the scenario's)")
+    run.add_argument(
+        "--course", help="straight-6m, turns, obstacles or pillars (default: the scenario's)"
+    )
     run.add_argument(
         "--fault",
         action="append",

@@ -22,7 +22,15 @@ from formation_env.frozen import FrozenMapping
 from formation_env.world.angles import wrap
 from formation_env.world.config import Course, Obstacle
 
-__all__ = ["COURSES", "PathFollower", "arena_for", "course", "course_names", "rounded_polyline"]
+__all__ = [
+    "COURSES",
+    "PathFollower",
+    "arena_for",
+    "course",
+    "course_names",
+    "pillar",
+    "rounded_polyline",
+]
 
 Point = tuple[float, float]
 
@@ -71,6 +79,23 @@ def _box(x0: float, y0: float, x1: float, y1: float) -> Obstacle:
     return Obstacle(((x0, y0), (x1, y0), (x1, y1), (x0, y1)))
 
 
+def pillar(x: float, y: float, radius: float = 0.025, sides: int = 8) -> Obstacle:
+    """A thin round pillar: a regular polygon of ``sides`` around ``(x, y)``, m.
+
+    >>> len(pillar(1.0, 0.0).vertices)
+    8
+    """
+    return Obstacle(
+        tuple(
+            (
+                round(x + radius * math.cos(2.0 * math.pi * k / sides), 6) + 0.0,
+                round(y + radius * math.sin(2.0 * math.pi * k / sides), 6) + 0.0,
+            )
+            for k in range(sides)
+        )
+    )
+
+
 _TURN_CORNERS: tuple[Point, ...] = ((0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (4.0, 2.0))
 """2 m ahead, 90 deg left, 2 m, 90 deg right, 2 m."""
 
@@ -87,17 +112,31 @@ _CORNER_OBSTACLES = (
     Obstacle(((3.15, 1.45), (3.65, 1.45))),
 )
 
+# A pole on the first leg, 0.17 m left of the leader's path: the leader
+# passes it (an AIBO with 10 mm to spare), its formation does not. It stands
+# inside the AIBO diamond, between the lanes of the leader and of the robots
+# behind it on the left, which must give way to pass it, and it cuts the
+# diamond's sight lines across it meanwhile. (No formation passes a post
+# within its own width on a straight leg without giving way: the diamond's
+# bodies, as the triangle's and the staircase's, cover their width without a
+# gap.)
+_POLE = pillar(1.0, 0.17, 0.01)
+
 COURSES: Mapping[str, Course] = FrozenMapping(
     {
         "straight-6m": Course("straight-6m", ((6.0, 0.0),), speed=0.12),
         "turns": Course("turns", _TURNS, speed=0.12),
         "obstacles": Course("obstacles", _TURNS, speed=0.12, obstacles=_CORNER_OBSTACLES),
+        "pillars": Course("pillars", _TURNS, speed=0.12, obstacles=(*_CORNER_OBSTACLES, _POLE)),
     }
 )
 """The built-in courses by name: ``straight-6m`` (thesis Section 5.1: an
 obstacle-free straight line of about six metres), ``turns`` (2 m, a 90 deg
 left turn, 2 m, a 90 deg right turn, 2 m; corners rounded to 0.5 m) and
-``obstacles`` (``turns`` with boxes and walls inside the corners)."""
+``obstacles`` (``turns`` with boxes and walls inside the corners) and
+``pillars`` (``obstacles`` and a pole of 20 mm on the first leg, inside the
+AIBO diamond: its followers must give way to pass it, and it hides their
+targets meanwhile)."""
 
 
 def course_names() -> list[str]:

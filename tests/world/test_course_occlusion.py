@@ -1,4 +1,4 @@
-"""The obstacles course hides targets during its turns (for formations that span its corners)."""
+"""The obstacle courses hide targets: in the turns (teams spanning the corners), at the pole."""
 
 from __future__ import annotations
 
@@ -37,6 +37,13 @@ def _blocked_steps(scenario: str, course: str) -> tuple[int, int]:
 def test_obstacles_hide_targets_during_turns(scenario):
     blocked, steps = _blocked_steps(scenario, "obstacles")
     assert follower_done(steps) and blocked > 10
+
+
+def test_pillars_hide_the_aibo_diamonds_targets_where_obstacles_do_not():
+    # carried rigidly, the diamond's sight lines clear the corner obstacles; the pole cuts them
+    assert _blocked_steps("aibo-diamond", "obstacles")[0] == 0
+    blocked, steps = _blocked_steps("aibo-diamond", "pillars")
+    assert follower_done(steps) and blocked > 0
 
 
 @pytest.mark.parametrize("course", ["straight-6m", "turns"])

@@ -87,7 +87,7 @@ def unicycle(c: Course, start=(0.0, 0.0), heading=0.0, limit=None, dyn=DYN, faci
 
 
 def test_names_and_lookup():
-    assert course_names() == ["straight-6m", "turns", "obstacles"]
+    assert course_names() == ["straight-6m", "turns", "obstacles", "pillars"]
     assert set(COURSES) == set(course_names())
     for name in course_names():
         assert course(name) is COURSES[name]
@@ -129,6 +129,31 @@ def test_rounded_polyline_arcs_are_tangent_and_on_the_circle():
     assert rounded_polyline([(0, 0), (1, 0), (2, 0)], 0.5) == ((2.0, 0.0),)
 
 
+def _gap_to_path(obstacle: Obstacle, path) -> float:
+    """Metres between an obstacle's surface and the polyline ``path``."""
+    half = obstacle.thickness / 2 if len(obstacle.vertices) == 2 else 0.0
+    return (
+        min(
+            segments_distance(a, b, p, q)
+            for a, b in obstacle.edges
+            for p, q in itertools.pairwise(path)
+        )
+        - half
+    )
+
+
+def test_pillars_course_is_the_obstacles_course_and_a_pole_an_aibo_passes():
+    obstacles, pillars = COURSES["obstacles"], COURSES["pillars"]
+    assert pillars.waypoints == obstacles.waypoints
+    assert pillars.obstacles[: len(obstacles.obstacles)] == obstacles.obstacles
+    (pole,) = pillars.obstacles[len(obstacles.obstacles) :]
+    centre = np.mean(pole.vertices, axis=0)
+    assert max(math.dist(v, centre) for v in pole.vertices) == pytest.approx(0.01)
+    gap = _gap_to_path(pole, polyline(pillars))
+    assert 0.15 < gap < 0.17  # an AIBO (150 mm) on the path passes it; its lane-mates do not
+    assert not any(inside(p, pole.vertices) for p in polyline(pillars))
+
+
 @pytest.mark.parametrize("name", ["straight-6m", "turns", "obstacles"])
 def test_obstacles_keep_clear_of_the_path(name):
     c = COURSES[name]
@@ -153,7 +178,7 @@ def test_obstacles_course_has_obstacles_inside_both_corners():
     assert any(x > 2.0 and y < 2.0 for x, y in centres)  # inside the right turn
 
 
-@pytest.mark.parametrize("name", ["straight-6m", "turns", "obstacles"])
+@pytest.mark.parametrize("name", ["straight-6m", "turns", "obstacles", "pillars"])
 @pytest.mark.parametrize(
     ("start", "heading"), [((0.0, 0.0), 0.0), ((1.5, -2.0), 2.0)], ids=["origin", "moved"]
 )
@@ -169,7 +194,7 @@ def test_follower_completes_each_course_within_the_corridor(name, start, heading
     assert follower.command(poses[-1, :2], poses[-1, 2]) == (0.0, 0.0)
 
 
-@pytest.mark.parametrize("name", ["straight-6m", "turns", "obstacles"])
+@pytest.mark.parametrize("name", ["straight-6m", "turns", "obstacles", "pillars"])
 def test_follower_drives_a_world_robot_without_touching_obstacles(name):
     c = COURSES[name]
     start = np.array([[0.0, 0.0]])
