@@ -14,13 +14,21 @@ from typing import Any
 
 from formation_env.errors import ScenarioError
 
-__all__ = ["LAWS", "SWITCHES", "ControllerGains", "resolve_gains"]
+__all__ = ["AVOIDANCE", "LAWS", "SWITCHES", "ControllerGains", "resolve_gains"]
 
 LAWS: tuple[str, ...] = ("align", "l-psi", "vtp")
 """The control laws :class:`ControllerGains` accepts."""
 
 SWITCHES: tuple[str, ...] = ("feed_forward", "formation_feedback", "turn_aware", "slot_heading")
 """The formation aids, fields of :class:`ControllerGains` (all off by default)."""
+
+AVOIDANCE = "avoidance"
+"""The switch of the followers' collision avoidance (off by default).
+
+Not one of :data:`SWITCHES`: it needs no messages, so it runs wherever the
+controller runs (the batched runner too); ``formation_aids=true`` switches
+it on with them.
+"""
 
 
 @dataclass(frozen=True)
@@ -78,6 +86,20 @@ class ControllerGains:
             law steers (``offset`` ahead of the centre) aims where it is when
             the robot heads along its own circle of the rigid turn, so the
             centre itself reaches the slot.
+        avoidance: Followers keep off obstacles and walls with a control
+            barrier on the proximity reading (the observation's
+            ``obstacle_gap``): the speed towards the nearest obstacle may not
+            exceed ``avoid_rate (gap - avoid_margin)``; a command that
+            would is turned along the obstacle instead, so the robot slides
+            past (:mod:`~formation_env.baselines.kernels`).
+            Commands within the barriers pass unchanged, so the formation
+            law decides everywhere but close to contact.
+        avoid_robots: The barrier keeps off other robots too (the nearest
+            one; each of two robots closing in yields). Off by default: in
+            tight formations (``square-8``) robots that yield block each
+            other in turns and lose their targets.
+        avoid_margin: Gap the barrier keeps, m.
+        avoid_rate: Fastest closing speed per metre of gap above the margin, 1/s.
     """
 
     law: str = "l-psi"
@@ -116,6 +138,10 @@ class ControllerGains:
     lag_along: bool = False
     turn_aware: bool = False
     slot_heading: bool = False
+    avoidance: bool = False
+    avoid_robots: bool = False
+    avoid_margin: float = 0.01
+    avoid_rate: float = 3.0
 
     def __post_init__(self) -> None:
         if self.law not in LAWS:
@@ -151,8 +177,10 @@ class ControllerGains:
             "lag_span": (0.0, False, math.inf, False),
             "min_leader_speed": (0.0, True, 1.0, True),
             "leader_rate": (0.0, False, math.inf, False),
+            "avoid_margin": (0.0, True, math.inf, False),
+            "avoid_rate": (0.0, False, math.inf, False),
         }
-        for name in (*SWITCHES, "lag_along"):
+        for name in (*SWITCHES, "lag_along", AVOIDANCE, "avoid_robots"):
             if not isinstance(getattr(self, name), bool):
                 raise ScenarioError(name, f"expected true or false, got {getattr(self, name)!r}")
         for name, (low, low_closed, high, high_closed) in bounds.items():

@@ -66,10 +66,13 @@ NUM_PARAMS = 12
 OBS_FIELDS = (
     "detected", "separation", "bearing", "desired_separation", "desired_bearing", "pan",
     "speed", "turn_rate", "has_target", "is_leader", "pan_min", "pan_max", "fov_min", "fov_max",
+    "obstacle_gap", "obstacle_bearing", "robot_gap", "robot_bearing",
 )  # fmt: skip
 O_DETECTED, O_SEPARATION, O_BEARING, O_DESIRED_SEPARATION, O_DESIRED_BEARING, O_PAN = range(6)
 O_SPEED, O_TURN_RATE, O_HAS_TARGET, O_IS_LEADER, O_PAN_MIN, O_PAN_MAX = range(6, 12)
-O_FOV_MIN, O_FOV_MAX = 12, 13
+O_FOV_MIN, O_FOV_MAX, O_OBSTACLE_GAP, O_OBSTACLE_BEARING, O_ROBOT_GAP, O_ROBOT_BEARING = range(
+    12, 18
+)
 # The edge: a change of any of these fields restarts the robot's estimate.
 _EDGE = (O_DESIRED_SEPARATION, O_DESIRED_BEARING, O_HAS_TARGET, O_IS_LEADER, O_PAN_MIN, O_PAN_MAX)
 NUM_EDGE = len(_EDGE)
@@ -77,11 +80,11 @@ NUM_EDGE = len(_EDGE)
 GAIN_FIELDS = (
     "separation_gain", "bearing_gain", "vtp_gain", "offset", "pan_gain", "max_forward",
     "max_reverse", "max_turn", "along_gain", "lateral_gain", "heading_gain", "max_deviation",
-    "view_margin", "min_speed",
+    "view_margin", "min_speed", "avoidance", "avoid_margin", "avoid_rate", "avoid_robots",
 )  # fmt: skip
 G_SEPARATION, G_BEARING, G_VTP, G_OFFSET, G_PAN, G_MAX_FORWARD = range(6)
 G_MAX_REVERSE, G_MAX_TURN, G_ALONG, G_LATERAL, G_HEADING, G_MAX_DEVIATION = range(6, 12)
-G_VIEW_MARGIN, G_MIN_SPEED = 12, 13
+G_VIEW_MARGIN, G_MIN_SPEED, G_AVOID, G_AVOID_MARGIN, G_AVOID_RATE, G_AVOID_ROBOTS = range(12, 18)
 NUM_GAINS = len(GAIN_FIELDS)
 LAW_CODES = {"align": 0, "l-psi": 1, "vtp": 2}
 _ALIGN, _L_PSI = 0, 1
@@ -116,6 +119,7 @@ hypot = _cpython_hypot
 """Compiled ``math.hypot``, rounded as CPython rounds it (:mod:`formation_env.kernels.scalar`)."""
 
 _TWO_PI = 2.0 * math.pi
+_ABEAM = 0.3  # |cos| of a proximity bearing below which the barrier never backs away
 
 
 @jit
@@ -265,7 +269,7 @@ def act_all(
     """Every active robot's action into ``out``, advancing its state (see the module docstring).
 
     Args:
-        obs: ``(B, N, 18)`` observations.
+        obs: ``(B, N, 22)`` observations.
         halted: ``(B, N)`` robots to stop (they keep panning).
         active: ``(B, N)`` robots to act for; the others are left as they are.
         fields: Indices of :data:`OBS_FIELDS` in an observation.
@@ -317,6 +321,8 @@ def act_all(
             elif search and not halted[b, n]:
                 w = g[G_HEADING] * wrap(f[F_HEADING] - t[THETA]) / limits[n, W_MAX]
                 turn = max(-g[G_MAX_TURN], min(g[G_MAX_TURN], w))
+            if g[G_AVOID] > 0.5 and forward != 0.0:
+                forward, turn = _avoid(o, fields, g, limits[n], forward, turn)
             pan = _pan(o, fields, g, limits[n], p, s, track, b, n, forward, turn)
             out[b, n, 0] = _clip(np.float32(forward))
             out[b, n, 1] = _clip(np.float32(turn))
@@ -402,6 +408,53 @@ def _drive(
     if abs(w) * scale > g[G_MAX_TURN] * w_max:
         scale = g[G_MAX_TURN] * w_max / abs(w)
     return v * scale / v_max, w * scale / w_max
+
+
+@jit
+def _avoid(
+    o: Floats, fields: Indices, g: Floats, lim: Floats, forward: float, turn: float
+) -> tuple[float, float]:  # fmt: skip
+    """Normalised forward and turn commands kept off obstacles (and robots).
+
+    A control barrier per proximity reading (the nearest obstacle; with
+    ``avoid_robots`` the nearest robot too), at bearing ``phi`` and ``gap``
+    metres: the robot may close in at no more than
+    ``allowed = avoid_rate (gap - avoid_margin)`` (negative within the
+    margin: it must back away, except from a robot, which yields as well,
+    or from a reading nearly abeam). The command moves the point ``offset``
+    ahead of the centre with velocity ``u = (v, offset w)`` (robot frame).
+    Where ``u`` closes in faster than allowed, the excess is turned from the
+    reading's direction into its tangent, on the side ``u`` already leans
+    to (left when head on): the robot keeps its speed and slides past
+    instead of stopping. Then the centre's own closing speed ``v cos(phi)``
+    is cut to ``allowed`` if still above it. Commands within both barriers
+    pass unchanged, so the formation law decides everywhere but near contact.
+    """
+    v_max, w_max, d = lim[V_MAX], lim[W_MAX], g[G_OFFSET]
+    ux, uy = forward * v_max, turn * w_max * d
+    cut = False
+    for column in (O_OBSTACLE_GAP, O_ROBOT_GAP):
+        if column == O_ROBOT_GAP and not g[G_AVOID_ROBOTS] > 0.5:
+            break
+        gap, phi = finite(o[fields[column]]), finite(o[fields[column + 1]])
+        nx, ny = math.cos(phi), math.sin(phi)
+        allowed = g[G_AVOID_RATE] * (gap - g[G_AVOID_MARGIN])
+        if abs(nx) < _ABEAM or column == O_ROBOT_GAP:  # never back away
+            allowed = max(allowed, 0.0)
+        excess = ux * nx + uy * ny - allowed
+        if excess > 0.0:
+            side = 1.0 if uy * nx - ux * ny >= 0.0 else -1.0  # u's lean along the tangent
+            ux += excess * (-nx - side * ny)
+            uy += excess * (-ny + side * nx)
+            cut = True
+        if ux * nx > allowed:  # the centre itself
+            ux = allowed / nx
+            cut = True
+    if not cut:
+        return forward, turn
+    v = min(max(ux, -g[G_MAX_REVERSE] * v_max), g[G_MAX_FORWARD] * v_max)
+    w = min(max(uy / d, -g[G_MAX_TURN] * w_max), g[G_MAX_TURN] * w_max)
+    return v / v_max, w / w_max
 
 
 @jit

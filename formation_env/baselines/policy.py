@@ -27,7 +27,7 @@ import numpy as np
 
 from formation_env.baselines.aids import FormationAids, aids_on
 from formation_env.baselines.controller import ControllerGains, FormationController
-from formation_env.baselines.gains import SWITCHES
+from formation_env.baselines.gains import AVOIDANCE, SWITCHES
 from formation_env.baselines.protocol import (
     VARIANTS,
     ProtocolConfig,
@@ -46,7 +46,7 @@ switch) and the protocol variants ``static``, ``dynamic``, ``dynamic-ack``,
 _GAINS = {f.name for f in dataclasses.fields(ControllerGains)}
 _PROTOCOL = {f.name for f in dataclasses.fields(ProtocolConfig)} - {"variant"}
 BUNDLE = "formation_aids"
-"""The parameter that switches every formation aid on (``formation_aids=true``)
+"""The parameter that switches every formation aid and the avoidance on (``formation_aids=true``)
 or off; a switch given by name as well wins over it."""
 
 
@@ -123,7 +123,7 @@ def split_params(name: str, params: Mapping[str, Any]) -> tuple[dict[str, Any], 
         bundle = params[BUNDLE]
         if not isinstance(bundle, bool):
             raise ScenarioError(BUNDLE, f"expected true or false, got {bundle!r}")
-        gains = {**dict.fromkeys(SWITCHES, bundle), **gains}
+        gains = {**dict.fromkeys((*SWITCHES, AVOIDANCE), bundle), **gains}
     config = {k: v for k, v in params.items() if k in _PROTOCOL}
     if name == "fixed" and config:
         raise ScenarioError(sorted(config)[0], "the fixed policy runs no protocol")
