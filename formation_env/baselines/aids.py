@@ -138,15 +138,30 @@ class FormationAids:
     """The formation aids of one team, next to its controller (see the module docstring).
 
     Args:
-        env: The ``formation_v0`` parallel env (its channel, shape and leader speed).
-        controller: The team's controller (``B = 1``): its gains and tracker bank.
+        env: The ``formation_v0`` parallel env, or a team of a batch
+            (:class:`~formation_env.core.team.TeamView`): its channel, shape
+            and leader speed.
+        controller: The controller: its gains and tracker bank.
+        team: The team's row in the controller's bank (0 for a single env).
+        feed: ``(1, N, NUM_FEED)`` array the feed rows are written to (a
+            view of a batch's feed); default its own.
+
+    Raises:
+        ValueError: ``feed`` has the wrong shape.
 
     Attributes:
         slowdowns: Sum over the steps of ``1 - `` the leader's speed fraction.
     """
 
-    def __init__(self, env: Any, controller: BatchFormationController) -> None:
+    def __init__(
+        self,
+        env: Any,
+        controller: BatchFormationController,
+        team: int = 0,
+        feed: Floats | None = None,
+    ) -> None:
         self.env = env
+        self.team = team
         self.gains = controller.gains
         self.bank = controller.bank
         self.agents: list[str] = list(controller.agents)
@@ -155,7 +170,9 @@ class FormationAids:
         self._index = {a: i for i, a in enumerate(self.agents)}
         self._shape = np.asarray(env.formation_positions, dtype=np.float64).reshape(n, 2)
         self._fresh_steps = env.options.channel.latency + 1 + self.gains.feed_timeout / self.dt
-        self.feed: Floats = np.zeros((1, n, k.NUM_FEED), dtype=np.float64)
+        self.feed: Floats = np.zeros((1, n, k.NUM_FEED)) if feed is None else feed
+        if self.feed.shape != (1, n, k.NUM_FEED):
+            raise ValueError(f"feed must have shape {(1, n, k.NUM_FEED)}, got {self.feed.shape}")
         self.reset()
 
     def reset(self) -> None:
@@ -226,15 +243,15 @@ class FormationAids:
                 if low <= high:
                     tilt = min(b_d - low, max(b_d - high, tilt))
                 feed[0, i, k.F_TILT] = min(_HALF_PI, max(-_HALF_PI, tilt))
-            if g.turn_aware and self.bank.has_track[0, i]:
-                r = self.bank.state[0, i]
+            if g.turn_aware and self.bank.has_track[self.team, i]:
+                r = self.bank.state[self.team, i]
                 c, s = math.cos(w * self.dt), math.sin(w * self.dt)
                 r[k.UX], r[k.UY] = c * r[k.UX] - s * r[k.UY], s * r[k.UX] + c * r[k.UY]
         return feed
 
     def send(self, observations: Mapping[str, np.ndarray]) -> None:
         """After the controller acted: the leader broadcasts, sets its speed; followers report."""
-        g, env, state = self.gains, self.env, self.bank.state[0]
+        g, env, state = self.gains, self.env, self.bank.state[self.team]
         for name, row in observations.items():
             i = self._index[name]
             if row[_IS_LEADER] > 0.5:
@@ -250,9 +267,9 @@ class FormationAids:
 
     def _lag(self, i: int, row: np.ndarray) -> float:
         """Follower ``i``'s distance from its slot (or how far behind it), m (0 without a track)."""
-        if not self.bank.has_track[0, i]:
+        if not self.bank.has_track[self.team, i]:
             return 0.0
-        r = self.bank.state[0, i]
+        r = self.bank.state[self.team, i]
         theta = float(self.feed[0, i, k.F_HEADING] if self.feed[0, i, 0] > 0.5 else r[k.COURSE])
         s_d, b_d = float(row[_SD]), float(row[_BD])
         c, s = math.cos(theta), math.sin(theta)

@@ -4,7 +4,10 @@
 settings with different seeds in one :class:`~formation_env.core.TeamBatch`:
 the follower law, tracker and pan control for all teams in one call of the
 batched controller, the switching protocol per team (it works only when a
-loss or a message happens; idle teams cost nothing), and the scores
+loss or a message happens; idle teams cost nothing; with the formation aids
+every team exchanges messages every step, and its aids and protocol run every
+step as :class:`~formation_env.baselines.policy.ScriptedPolicy` runs them),
+and the scores
 accumulated on arrays. Team ``b``'s :class:`EpisodeResult` is exactly the one
 :func:`~formation_env.baselines.run.run_scripted` gives for its seed: the
 same floats, the same switch events.
@@ -18,7 +21,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from formation_env.baselines.aids import switches_on
+from formation_env.baselines import kernels as k
+from formation_env.baselines.aids import FormationAids, aids_on
 from formation_env.baselines.batch_controller import BatchFormationController
 from formation_env.baselines.batch_kernels import (
     FLOAT_SUMS,
@@ -81,6 +85,7 @@ class BatchRecorder:
         # The core's episode counters as they stood at each team's last recorded step.
         self.hidden = np.zeros((b, n), dtype=np.int64)
         self.collisions = np.zeros(b, dtype=np.int64)
+        self.slowdown = np.zeros(b)  # sum over steps of 1 - the leader's speed fraction
         self._formation = np.ascontiguousarray(core.start)
 
     def record(self, running: np.ndarray) -> None:
@@ -102,6 +107,9 @@ class BatchRecorder:
         events = core.events
         np.copyto(self.hidden, events.hidden_target_steps, where=running[:, None])
         np.copyto(self.collisions, events.collisions, where=running)
+        speed = core.leader_speed
+        slow = running & (speed != 1.0)
+        self.slowdown[slow] += 1.0 - speed[slow]
 
     def recorder(self, team: int) -> EpisodeRecorder:
         """Team ``team``'s sums as an :class:`EpisodeRecorder` (for its metrics)."""
@@ -113,6 +121,7 @@ class BatchRecorder:
         rec.steps = int(self.steps[team])
         rec.connected_steps = int(self.connected[team])
         rec.collisions = int(self.collisions[team])
+        rec.slowdown = float(self.slowdown[team])
         b = team
         for i, name in enumerate(names):
             rec._robots[name] = _Sums(
@@ -214,10 +223,10 @@ class ScriptedTeams:
         views: Each team through the one-team API (what its protocol sees).
         controller: The batched follower controller.
         protocols: Each team's switching protocol (``None`` for ``fixed``).
+        aids: Each team's formation aids (``None`` when every aid is off).
 
     Raises:
-        ScenarioError: An unknown policy or parameter, or a bad value; a
-            formation aid switched on (not supported here yet, named).
+        ScenarioError: An unknown policy or parameter, or a bad value.
     """
 
     def __init__(self, core: TeamBatch, policy: str, params: Mapping[str, Any]) -> None:
@@ -229,13 +238,19 @@ class ScriptedTeams:
         self.controller = BatchFormationController(
             list(core.names), options.dt, options.dynamics, core.num_teams, **gains
         )
-        on = switches_on(self.controller.gains)
-        if on:
-            raise ScenarioError(
-                on[0],
-                "the batched scripted runner does not run the formation aids yet; "
-                "run these episodes one by one (run_scripted, formation-env run)",
-            )
+        b, n = core.num_teams, core.n
+        g = self.controller.gains
+        # The formation aids, per team; they write their feed rows into one array.
+        self._feed = np.zeros((b, n, k.NUM_FEED))
+        self._fed = g.feed_forward or g.turn_aware or g.slot_heading
+        self.aids: list[FormationAids] | None = (
+            [
+                FormationAids(v, self.controller, t, self._feed[t : t + 1])
+                for t, v in enumerate(self.views)
+            ]
+            if aids_on(g)
+            else None
+        )
         self.protocols: list[SwitchingProtocol] | None = (
             None
             if policy == "fixed"
@@ -245,8 +260,7 @@ class ScriptedTeams:
             ]
         )
         self._names = list(core.names)
-        self._halted = np.zeros((core.num_teams, core.n), dtype=np.bool_)
-        b = core.num_teams
+        self._halted = np.zeros((b, n), dtype=np.bool_)
         # Idle steps are only counted here and handed to a team's protocol
         # before its next busy step (or when its stats are read).
         self._active = np.zeros(b, dtype=np.bool_)
@@ -260,6 +274,9 @@ class ScriptedTeams:
     def restart(self, teams: Sequence[int]) -> None:
         """Forget ``teams``' estimates and protocol state (call after resetting them)."""
         self.controller.reset(teams)
+        if self.aids is not None:
+            for t in teams:
+                self.aids[t].reset()
         if self.protocols is not None:
             for t in teams:
                 self.protocols[t].reset()
@@ -285,12 +302,44 @@ class ScriptedTeams:
         core = self.core
         obs = observations(core)
         halted = self._halted
+        live = np.repeat(running[:, None], core.n, axis=1)
+        if self.aids is not None:
+            self._step_aided(obs, running, live)
+            return
         if self.protocols is not None:
             halted[:] = False
             self._step_protocols(obs, running)
-        live = np.repeat(running[:, None], core.n, axis=1)
         actions = self.controller.act(obs, halted, live)
         core.advance(actions.astype(np.float64))
+
+    def _step_aided(
+        self,
+        obs: npt.NDArray[np.float32],
+        running: npt.NDArray[np.bool_],
+        live: npt.NDArray[np.bool_],
+    ) -> None:
+        """One step with the formation aids: per team as :class:`ScriptedPolicy.act` does it.
+
+        The aids' messages go out every step, so every running team runs its
+        aids and its protocol's full step (no idle teams); the controller still
+        acts for all teams in one call.
+        """
+        assert self.aids is not None
+        halted, names = self._halted, self._names
+        halted[:] = False
+        rows: list[dict[str, npt.NDArray[np.float32]]] = []
+        for t in np.flatnonzero(running).tolist():
+            row = {name: obs[t, i] for i, name in enumerate(names)}
+            rows.append(row)
+            inboxes = self.aids[t].exchange(row)
+            if self.protocols is not None:
+                for name in self.protocols[t].step(row, inboxes):
+                    halted[t, names.index(name)] = True
+            self.aids[t].prepare(row)
+        actions = self.controller.act(obs, halted, live, self._feed if self._fed else None)
+        for t, row in zip(np.flatnonzero(running).tolist(), rows, strict=True):
+            self.aids[t].send(row)
+        self.core.advance(actions.astype(np.float64))
 
     def _step_protocols(self, obs: npt.NDArray[np.float32], running: npt.NDArray[np.bool_]) -> None:
         """Run the protocol of every running team with a loss, a message or a switch under way."""

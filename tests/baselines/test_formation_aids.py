@@ -252,17 +252,34 @@ def test_leader_slowdown_metric() -> None:
     assert 0.3 < result.metrics["leader_slowdown"] <= 0.5
 
 
-def test_bad_switch_values_and_the_batched_runner() -> None:
+def test_bad_switch_values() -> None:
     with pytest.raises(ScenarioError, match=r"^feed_forward"):
         ControllerGains(feed_forward=1)  # type: ignore[arg-type]
     with pytest.raises(ScenarioError, match=r"^formation_aids"):
         make_policy("dynamic", _env(5), formation_aids="yes")
     with pytest.raises(ScenarioError, match=r"^min_leader_speed"):
         ControllerGains(min_leader_speed=1.5)
-    with pytest.raises(ScenarioError, match=r"^turn_aware.*batched"):
-        run_scripted_batch(
-            "dynamic", "aibo-diamond", "turns", [0], policy_params={"turn_aware": True}
-        )
+
+
+@pytest.mark.parametrize(
+    ("policy", "scenario", "params"),
+    [
+        ("dynamic", "square-8-mixed", {"formation_aids": True}),
+        ("dynamic-ack", "stairs-9-mixed", {"formation_aids": True, "avoid_robots": True}),
+        ("fixed", "triangle-7-type4", {"feed_forward": True, "formation_feedback": True}),
+    ],
+)
+def test_the_batched_runner_runs_the_aids_as_single_episodes_do(policy, scenario, params) -> None:
+    """Team ``b`` of a batch with the aids on is the single episode of its seed, bit for bit."""
+    seeds = [2, 1, 2]
+    settings = {"message_loss": 0.1, "max_cycles": 250, "policy_params": params}
+    batch = run_scripted_batch(policy, scenario, "obstacles", seeds, **settings)
+    for seed, result in zip(seeds, batch, strict=True):
+        alone = run_scripted(policy, scenario, "obstacles", seed=seed, **settings)
+        assert result.metrics == alone.metrics
+        assert result.events == alone.events and result.per_robot == alone.per_robot
+    assert batch[0].metrics == batch[2].metrics
+    assert max(r.metrics["leader_slowdown"] for r in batch) > 0.0  # the feedback ran, recorded
 
 
 def test_the_protocol_still_gets_its_messages_with_the_aids_on() -> None:
