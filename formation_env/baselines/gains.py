@@ -94,10 +94,10 @@ class ControllerGains:
             past (:mod:`~formation_env.baselines.kernels`).
             Commands within the barriers pass unchanged, so the formation
             law decides everywhere but close to contact.
-        avoid_robots: The barrier keeps off other robots too (the nearest
-            one; each of two robots closing in yields). Off by default: in
-            tight formations (``square-8``) robots that yield block each
-            other in turns and lose their targets.
+        avoid_robots: The barrier keeps off other robots too: towards the
+            nearest one the forward speed is cut, never reversed (each of two
+            robots closing in yields). Off by default and in the bundle: the
+            staircases, whose slots touch, stall with it.
         avoid_margin: Gap the barrier keeps, m.
         avoid_rate: Fastest closing speed per metre of gap above the margin, 1/s.
     """

@@ -423,12 +423,14 @@ def _avoid(
     margin: it must back away, except from a robot, which yields as well,
     or from a reading nearly abeam). The command moves the point ``offset``
     ahead of the centre with velocity ``u = (v, offset w)`` (robot frame).
-    Where ``u`` closes in faster than allowed, the excess is turned from the
-    reading's direction into its tangent, on the side ``u`` already leans
-    to (left when head on): the robot keeps its speed and slides past
-    instead of stopping. Then the centre's own closing speed ``v cos(phi)``
-    is cut to ``allowed`` if still above it. Commands within both barriers
-    pass unchanged, so the formation law decides everywhere but near contact.
+    Where ``u`` closes in on an obstacle faster than allowed, the excess is
+    turned from the reading's direction into its tangent, on the side ``u``
+    already leans to (left when head on): the robot keeps its speed and
+    slides past instead of stopping. Then the centre's own closing speed
+    ``v cos(phi)`` is cut to ``allowed`` if still above it; towards a robot
+    only this cut applies (the other robot moves on: turning aside would
+    only lose the target from view). Commands within both barriers pass
+    unchanged, so the formation law decides everywhere but near contact.
     """
     v_max, w_max, d = lim[V_MAX], lim[W_MAX], g[G_OFFSET]
     ux, uy = forward * v_max, turn * w_max * d
@@ -442,7 +444,7 @@ def _avoid(
         if abs(nx) < _ABEAM or column == O_ROBOT_GAP:  # never back away
             allowed = max(allowed, 0.0)
         excess = ux * nx + uy * ny - allowed
-        if excess > 0.0:
+        if excess > 0.0 and column == O_OBSTACLE_GAP:
             side = 1.0 if uy * nx - ux * ny >= 0.0 else -1.0  # u's lean along the tangent
             ux += excess * (-nx - side * ny)
             uy += excess * (-ny + side * nx)

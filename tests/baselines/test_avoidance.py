@@ -90,6 +90,11 @@ def test_robots_only_with_avoid_robots_and_never_backing_away():
     v, _ = _avoid(o, 0.5, 0.0, avoid_robots=True)
     assert v == pytest.approx(0.0, abs=1e-12)
     assert _avoid(o, 0.0, 0.0, avoid_robots=True) == (0.0, 0.0)
+    # towards a robot the speed is cut without turning aside; towards an obstacle it slides
+    v, w = _avoid(_row(0.3, 0.0, robot_gap=0.02, robot_bearing=0.0), 1.0, 0.1, avoid_robots=True)
+    assert v * LIMITS[0] == pytest.approx(_allowed(0.02)) and w == pytest.approx(0.1)
+    v, w = _avoid(_row(0.02, 0.0), 1.0, 0.1)
+    assert w > 0.1
 
 
 def test_avoidance_is_off_by_default_and_in_the_bundle():
