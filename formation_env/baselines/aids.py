@@ -53,6 +53,17 @@ so the centre itself lands on the slot. The tilt is kept within +-90 degrees
 and where the target (at bearing ``b_d - tilt`` then) stays in the sensor's
 reachable window, ``view_margin`` inside its edges.
 
+**Dead reckoning** (``dead_reckoning``, with a usable message). A follower
+that has lost its target keeps its estimate for ``coast_time`` and then,
+without this aid, lets it go stale (it slows to a stop) and turns in place.
+With it, once the detection is ``coast_time`` old, the estimate moves on
+with the rigid formation's velocity instead (``v_L - w_L dy`` along
+``theta_F``, and ``w_L dx`` across it with ``turn_aware``) and never goes
+stale while messages come: the follower keeps driving to its slot beside
+the predicted target and keeps its sensor aimed there, where the target
+most likely is (it fell behind giving way to an obstacle, or a fault hid
+the target). A detection corrects the estimate as always.
+
 **Formation feedback** (``formation_feedback``). Each follower reports its
 lag: how far it is from its slot as it estimates it,
 ``lag = |p_i + R(theta) c - p_j|`` with ``p_i`` its estimate of its target,
@@ -86,11 +97,12 @@ from formation_env.envs import layout
 from formation_env.world.angles import wrap
 from formation_env.world.channel import Message
 
-__all__ = ["FormationAids", "LagReport", "LeaderState", "aids_on", "switches_on"]
+__all__ = ["FormationAids", "LagReport", "LeaderState", "aids_on", "switches_on", "uses_feed"]
 
 Floats = npt.NDArray[np.float64]
 
 _IS_LEADER = layout.obs_index("is_leader")
+_DETECTED = layout.obs_index("detected")
 _HAS_TARGET = layout.obs_index("has_target")
 _SPEED = layout.obs_index("speed")
 _TURN_RATE = layout.obs_index("turn_rate")
@@ -110,11 +122,15 @@ class LeaderState:
         heading: Heading change since the episode's start, rad.
         speed: Forward speed, m/s.
         turn_rate: Turn rate, rad/s.
+        x: Distance moved along the formation's start heading since the start, m.
+        y: Distance moved to the left of it, m.
     """
 
     heading: float
     speed: float
     turn_rate: float
+    x: float = 0.0
+    y: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -127,6 +143,11 @@ class LagReport:
 def switches_on(gains: ControllerGains) -> list[str]:
     """The formation aids switched on in ``gains``, in :data:`SWITCHES` order."""
     return [name for name in SWITCHES if getattr(gains, name)]
+
+
+def uses_feed(gains: ControllerGains) -> bool:
+    """Whether an aid of ``gains`` needs the leader's broadcast state (all but the feedback)."""
+    return gains.feed_forward or gains.turn_aware or gains.slot_heading or gains.dead_reckoning
 
 
 def aids_on(gains: ControllerGains) -> bool:
@@ -179,7 +200,7 @@ class FormationAids:
         """Forget messages and lags: call at the start of each episode."""
         n = len(self.agents)
         self._step = 0
-        self._leader = np.zeros((n, 5))  # per receiver: sent step, sender, h, v, w
+        self._leader = np.zeros((n, 7))  # per receiver: sent step, sender, h, v, w, x, y
         self._leader[:, 0] = -math.inf
         self._lags = np.full((n, 2), -math.inf)  # per sender: sent step, lag (m)
         self.scale = 1.0
@@ -199,7 +220,9 @@ class FormationAids:
                 if isinstance(p, LeaderState):
                     if m.sent_step >= self._leader[i, 0]:
                         sender = self._index[m.sender]
-                        self._leader[i] = (m.sent_step, sender, p.heading, p.speed, p.turn_rate)
+                        self._leader[i] = (
+                            m.sent_step, sender, p.heading, p.speed, p.turn_rate, p.x, p.y
+                        )  # fmt: skip
                 elif isinstance(p, LagReport):
                     j = self._index[m.sender]
                     if m.sent_step >= self._lags[j, 0]:
@@ -215,7 +238,7 @@ class FormationAids:
         ``w_L dt`` (the arc prediction of the coming step).
         """
         g = self.gains
-        if not (g.feed_forward or g.turn_aware or g.slot_heading):
+        if not uses_feed(g):
             return None
         feed = self.feed
         feed[:] = 0.0
@@ -247,7 +270,55 @@ class FormationAids:
                 r = self.bank.state[self.team, i]
                 c, s = math.cos(w * self.dt), math.sin(w * self.dt)
                 r[k.UX], r[k.UY] = c * r[k.UX] - s * r[k.UY], s * r[k.UX] + c * r[k.UY]
+            if g.dead_reckoning and row[_DETECTED] < 0.5:
+                self._reckon(i, sender, lead[i], age[i], dx, dy)
         return feed
+
+    def _reckon(self, i: int, leader: int, lead: Floats, age: float, dx: float, dy: float) -> None:
+        """Put follower ``i``'s lost target where the leader's pose says it is (see above)."""
+        t, g, f = self.team, self.gains, self.feed[0, i]
+        hold = g.coast_time - 2.0 * self.dt
+        r = self.bank.state[t, i]
+        if self.bank.has_track[t, i] and not r[k.LOST_TIME] > hold:
+            return
+        r[k.PX], r[k.PY], r[k.UX], r[k.UY] = self.predicted(i, leader, lead, age, dx, dy)
+        r[k.LOST_TIME] = hold
+        if not self.bank.has_track[t, i]:  # a new edge: start the track here
+            r[k.HEADING] = r[k.COURSE] = f[k.F_HEADING]
+            r[k.COURSE_SPEED] = f[k.F_SPEED]
+            r[k.COURSE_RATE] = f[k.F_RATE]
+            self.bank.has_track[t, i] = True
+
+    def predicted(
+        self, i: int, leader: int, lead: Floats, age: float, dx: float, dy: float
+    ) -> tuple[float, float, float, float]:
+        """Follower ``i``'s target from the leader's message, in ``i``'s odometry frame.
+
+        Args:
+            i: The follower.
+            leader: The leader that sent the message.
+            lead: The message's row (sent step, sender, heading, speed, turn
+                rate, x, y).
+            age: Steps since it was sent.
+            dx: The target's place from the leader along the formation, m.
+            dy: The same across it (to the left), m.
+
+        Returns:
+            ``(x, y, vx, vy)``: the target's position (m) and velocity (m/s).
+        """
+        f = self.feed[0, i]
+        h, v, x, y = lead[2], lead[3], lead[5], lead[6]
+        ahead = v * age * self.dt  # the leader moved on since it sent this
+        theta, speed, lateral = f[k.F_HEADING], f[k.F_SPEED], f[k.F_LATERAL]
+        c, s = math.cos(theta), math.sin(theta)
+        ox = self._shape[leader, 0] - self._shape[i, 0] + x + ahead * math.cos(h)
+        oy = self._shape[leader, 1] - self._shape[i, 1] + y + ahead * math.sin(h)
+        return (
+            ox + c * dx - s * dy,
+            oy + s * dx + c * dy,
+            speed * c - lateral * s,
+            speed * s + lateral * c,
+        )
 
     def send(self, observations: Mapping[str, np.ndarray]) -> None:
         """After the controller acted: the leader broadcasts, sets its speed; followers report."""
@@ -256,8 +327,9 @@ class FormationAids:
             i = self._index[name]
             if row[_IS_LEADER] > 0.5:
                 h, v, w = float(state[i, k.THETA]), float(row[_SPEED]), float(row[_TURN_RATE])
-                if g.feed_forward or g.turn_aware or g.slot_heading:
-                    env.broadcast(name, LeaderState(h, v, w))
+                if uses_feed(g):
+                    x, y = float(state[i, k.X]), float(state[i, k.Y])
+                    env.broadcast(name, LeaderState(h, v, w, x, y))
                 if g.formation_feedback:
                     self._slow(env, i)
             elif g.formation_feedback and row[_HAS_TARGET] > 0.5:

@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.baselines import kernels as k
-from formation_env.baselines.aids import FormationAids, aids_on
+from formation_env.baselines.aids import FormationAids, aids_on, uses_feed
 from formation_env.baselines.batch_controller import BatchFormationController
 from formation_env.baselines.batch_kernels import (
     FLOAT_SUMS,
@@ -242,7 +242,7 @@ class ScriptedTeams:
         g = self.controller.gains
         # The formation aids, per team; they write their feed rows into one array.
         self._feed = np.zeros((b, n, k.NUM_FEED))
-        self._fed = g.feed_forward or g.turn_aware or g.slot_heading
+        self._fed = uses_feed(g)
         self.aids: list[FormationAids] | None = (
             [
                 FormationAids(v, self.controller, t, self._feed[t : t + 1])

@@ -19,15 +19,20 @@ __all__ = ["AVOIDANCE", "LAWS", "SWITCHES", "ControllerGains", "resolve_gains"]
 LAWS: tuple[str, ...] = ("align", "l-psi", "vtp")
 """The control laws :class:`ControllerGains` accepts."""
 
-SWITCHES: tuple[str, ...] = ("feed_forward", "formation_feedback", "turn_aware", "slot_heading")
+SWITCHES: tuple[str, ...] = (
+    "feed_forward",
+    "formation_feedback",
+    "turn_aware",
+    "slot_heading",
+    "dead_reckoning",
+)
 """The formation aids, fields of :class:`ControllerGains` (all off by default)."""
 
 AVOIDANCE = "avoidance"
 """The switch of the followers' collision avoidance (off by default).
 
-Not one of :data:`SWITCHES`: it needs no messages, so it runs wherever the
-controller runs (the batched runner too); ``formation_aids=true`` switches
-it on with them.
+Not one of :data:`SWITCHES`: it needs no messages; ``formation_aids=true``
+switches it on with them (and ``avoid_robots``).
 """
 
 
@@ -86,6 +91,10 @@ class ControllerGains:
             law steers (``offset`` ahead of the centre) aims where it is when
             the robot heads along its own circle of the rigid turn, so the
             centre itself reaches the slot.
+        dead_reckoning: Formation aid: with a fresh leader message, a
+            follower's estimate of a target it lost moves on with the rigid
+            formation once ``coast_time`` has passed, instead of going stale:
+            the follower keeps driving to its slot and aiming its sensor there.
         avoidance: Followers keep off obstacles and walls with a control
             barrier on the proximity reading (the observation's
             ``obstacle_gap``): the speed towards the nearest obstacle may not
@@ -96,8 +105,9 @@ class ControllerGains:
             law decides everywhere but close to contact.
         avoid_robots: The barrier keeps off other robots too: towards the
             nearest one the forward speed is cut, never reversed (each of two
-            robots closing in yields). Off by default and in the bundle: the
-            staircases, whose slots touch, stall with it.
+            robots closing in yields). Off by default, on in the
+            ``formation_aids`` bundle; the staircases, whose slots touch,
+            keep better connected without it, at the price of contacts.
         avoid_margin: Gap the barrier keeps, m.
         avoid_rate: Fastest closing speed per metre of gap above the margin, 1/s.
     """
@@ -138,6 +148,7 @@ class ControllerGains:
     lag_along: bool = False
     turn_aware: bool = False
     slot_heading: bool = False
+    dead_reckoning: bool = False
     avoidance: bool = False
     avoid_robots: bool = False
     avoid_margin: float = 0.01

@@ -300,3 +300,50 @@ def test_the_protocol_still_gets_its_messages_with_the_aids_on() -> None:
         assert result.metrics["switches"] >= 1 and result.metrics["disagreements"] == 0
         assert result.final_assignment["Shayke"] == ("Ubu", "head")
     assert runs[0].metrics["leader_slowdown"] == 0.0 < runs[1].metrics["leader_slowdown"]
+
+
+def test_dead_reckoning_predicts_a_seen_target_where_the_tracker_has_it() -> None:
+    """The leader's pose and the formation's shape put each seen target within cm of its track."""
+    from formation_env.baselines import kernels as k
+
+    env = _env(300)
+    policy = make_policy("dynamic", env, formation_aids=True)
+    aids = policy.aids
+    detected = formation_env.envs.layout.obs_index("detected")
+    s_d = formation_env.envs.layout.obs_index("desired_separation")
+    b_d = formation_env.envs.layout.obs_index("desired_bearing")
+    obs, _ = env.reset(seed=1)
+    policy.reset()
+    errors = []
+    while env.agents:
+        actions = policy.act(obs)
+        for name, row in obs.items():
+            i = aids._index[name]
+            if row[detected] < 0.5 or aids.feed[0, i, 0] < 0.5:
+                continue
+            lead = aids._leader[i]
+            leader = int(lead[1])
+            dx = aids._shape[i, 0] - aids._shape[leader, 0] + row[s_d] * np.cos(row[b_d])
+            dy = aids._shape[i, 1] - aids._shape[leader, 1] + row[s_d] * np.sin(row[b_d])
+            x, y, _, _ = aids.predicted(i, leader, lead, aids._step - 1 - lead[0], dx, dy)
+            state = aids.bank.state[0, i]
+            errors.append(np.hypot(x - state[k.PX], y - state[k.PY]))
+        obs, *_ = env.step(actions)
+    assert len(errors) > 500
+    assert np.median(errors) < 0.01 and max(errors) < 0.05  # m, through the first turn
+
+
+def test_dead_reckoning_keeps_a_blinded_follower_with_its_formation() -> None:
+    """Ubu's sensor is blind for 6 s: reckoning on the leader's pose, it keeps its slot."""
+
+    def run(on: bool):
+        params = {"feed_forward": True, "dead_reckoning": on}
+        return run_scripted(
+            "dynamic", "aibo-diamond", "straight-6m", seed=1, faults=["blind:Ubu@3+6"],
+            policy_params=params,
+        )  # fmt: skip
+
+    runs = {on: run(on) for on in (False, True)}
+    plain, reckoned = runs[False].per_robot["Ubu"], runs[True].per_robot["Ubu"]
+    assert reckoned["position_error_mm"] < 0.5 * plain["position_error_mm"]
+    assert runs[True].metrics["formation_pct_both"] > runs[False].metrics["formation_pct_both"]
