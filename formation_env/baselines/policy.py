@@ -46,8 +46,8 @@ switch) and the protocol variants ``static``, ``dynamic``, ``dynamic-ack``,
 _GAINS = {f.name for f in dataclasses.fields(ControllerGains)}
 _PROTOCOL = {f.name for f in dataclasses.fields(ProtocolConfig)} - {"variant"}
 BUNDLE = "formation_aids"
-"""The parameter that switches every formation aid and the avoidance on (``formation_aids=true``)
-or off; a switch given by name as well wins over it."""
+"""The parameter that switches every formation aid and the avoidance of obstacles and
+robots on (``formation_aids=true``) or off; a switch given by name as well wins over it."""
 
 
 class ScriptedPolicy:
@@ -123,7 +123,7 @@ def split_params(name: str, params: Mapping[str, Any]) -> tuple[dict[str, Any], 
         bundle = params[BUNDLE]
         if not isinstance(bundle, bool):
             raise ScenarioError(BUNDLE, f"expected true or false, got {bundle!r}")
-        gains = {**dict.fromkeys((*SWITCHES, AVOIDANCE), bundle), **gains}
+        gains = {**dict.fromkeys((*SWITCHES, AVOIDANCE, "avoid_robots"), bundle), **gains}
     config = {k: v for k, v in params.items() if k in _PROTOCOL}
     if name == "fixed" and config:
         raise ScenarioError(sorted(config)[0], "the fixed policy runs no protocol")
@@ -139,9 +139,10 @@ def make_policy(name: str, env: Any, **params: Any) -> ScriptedPolicy:
         **params: Fields of :class:`~formation_env.baselines.controller.ControllerGains`
             (``law``, gains, ...) and of
             :class:`~formation_env.baselines.protocol.ProtocolConfig` (``timeout``,
-            ``table_step``, ...), by name; the formation aids are gains
-            (``feed_forward``, ``formation_feedback``, ``turn_aware``, all off by
-            default) or all at once with ``formation_aids=True``.
+            ``table_step``, ...), by name; the formation aids
+            (:data:`~formation_env.baselines.gains.SWITCHES`) and the avoidance
+            (``avoidance``, ``avoid_robots``) are gains, all off by default, or
+            all on at once with ``formation_aids=True``.
 
     Raises:
         ScenarioError: An unknown policy or parameter, or a bad value (named).

@@ -102,7 +102,7 @@ def test_avoidance_is_off_by_default_and_in_the_bundle():
 
     assert ControllerGains().avoidance is False and ControllerGains().avoid_robots is False
     gains, _ = split_params("dynamic", {"formation_aids": True})
-    assert gains["avoidance"] is True
+    assert gains["avoidance"] is True and gains["avoid_robots"] is True
 
 
 def test_the_diamond_passes_the_pole_without_touching_it():
