@@ -17,7 +17,8 @@ the simulation agrees.
                    ``centralized`` added and 10% message loss.
 ``heterogeneous``  Section 5.3: control graphs of the 7-, 8- and 9-robot teams,
                    drawn and tabulated, each driven along ``straight-6m``
-                   and ``turns``, fixed graph and switching.
+                   and ``turns``: fixed graph, switching, and switching
+                   with the formation aids (``dynamic + aids``).
 =================  ==========================================================
 
 Trial ``k`` of every condition has seed ``seed + k``: conditions see the same
@@ -25,6 +26,8 @@ seeds (common random numbers), as the thesis's trials shared one course.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 from formation_env.errors import ScenarioError
 from formation_env.evaluation.findings import (
@@ -39,6 +42,7 @@ from formation_env.evaluation.trials import Trial
 from formation_env.evaluation.variants import THESIS_VARIANTS, thesis_variant
 
 __all__ = [
+    "AIDED",
     "COURSE_POLICIES",
     "EXPERIMENTS",
     "HETEROGENEOUS_COURSES",
@@ -133,20 +137,32 @@ HETEROGENEOUS_COURSES: tuple[str, ...] = ("straight-6m", "turns")
 """Courses the heterogeneous teams drive."""
 
 
+AIDED = "dynamic + aids"
+"""The ``baseline`` of the heterogeneous trials that run ``dynamic`` with ``formation_aids``."""
+
+_BASELINES: tuple[tuple[str, str, tuple[tuple[str, Any], ...]], ...] = (
+    ("fixed", "fixed", ()),
+    ("dynamic", "dynamic", ()),
+    (AIDED, "dynamic", (("formation_aids", True),)),
+)
+"""The heterogeneous experiment's baselines: label, policy, policy parameters."""
+
+
 def _heterogeneous(n: int, seed: int) -> list[Trial]:
     out = []
     for name in HETEROGENEOUS_PRESETS:
         formation, team = name.rsplit("-", 1)
         for course in HETEROGENEOUS_COURSES:
-            for policy in ("fixed", "dynamic"):
+            for baseline, policy, params in _BASELINES:
                 out += [
                     Trial(
-                        f"{name}/{course}/{policy}",
+                        f"{name}/{course}/{baseline}",
                         policy,
                         name,
                         course,
                         seed + k,
-                        labels=(("formation", formation), ("team", team)),
+                        policy_params=params,
+                        labels=(("formation", formation), ("team", team), ("baseline", baseline)),
                     )
                     for k in range(n)
                 ]
@@ -237,11 +253,13 @@ EXPERIMENTS: dict[str, Experiment] = {
         "Heterogeneous teams (thesis Section 5.3)",
         "The control graphs of the 7-, 8- and 9-robot teams of Figures 5.16-5.18, drawn and "
         "tabulated, and each team driven along the straight 6 m course and the `turns` course "
-        "with its fixed optimal graph and with dynamic switching (default detection noise). "
-        "The thesis drew these graphs without driving them; the driving is beyond it.",
+        "with its fixed optimal graph, with dynamic switching, and with dynamic switching and "
+        "the scripted baseline's formation aids and collision avoidance (`dynamic + aids`: "
+        "`formation_aids=true`; default detection noise). The thesis drew these graphs without "
+        "driving them; the driving is beyond it.",
         _heterogeneous,
-        ("scenario", "course", "policy"),
-        "policy",
+        ("scenario", "course", "baseline"),
+        "baseline",
         strata=("scenario", "course"),
         bars=tuple(
             Bar(
@@ -266,6 +284,15 @@ EXPERIMENTS: dict[str, Experiment] = {
                 "dynamic",
                 "higher",
                 "switching keeps a heterogeneous team connected longer (beyond the thesis)",
+                significant=False,
+            ),
+            Expectation(
+                "formation_pct_both",
+                "dynamic",
+                AIDED,
+                "higher",
+                "the formation aids keep a heterogeneous team in formation longer "
+                "(beyond the thesis)",
                 significant=False,
             ),
         ),

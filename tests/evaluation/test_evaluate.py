@@ -64,7 +64,15 @@ def test_experiment_trials_cover_the_thesis_design() -> None:
     assert len(EXPERIMENTS["fixed"].trials(15)) == 75  # 5 graphs x 15
     assert len(EXPERIMENTS["courses"].trials(2, seed=7)) == 2 * 4 * 3 * 2
     assert {t.seed for t in EXPERIMENTS["courses"].trials(2, seed=7)} == {7, 8}
-    assert len(EXPERIMENTS["heterogeneous"].trials(1)) == 40  # 10 teams x 2 courses x 2
+    heterogeneous = EXPERIMENTS["heterogeneous"].trials(1)
+    assert len(heterogeneous) == 60  # 10 teams x 2 courses x 3 baselines
+    baselines = {(dict(t.labels)["baseline"], t.policy, t.policy_params) for t in heterogeneous}
+    assert baselines == {
+        ("fixed", "fixed", ()),
+        ("dynamic", "dynamic", ()),
+        ("dynamic + aids", "dynamic", (("formation_aids", True),)),
+    }
+    assert EXPERIMENTS["heterogeneous"].compare == "baseline"
     with pytest.raises(ScenarioError, match="trials"):
         EXPERIMENTS["fixed"].trials(-1)
     with pytest.raises(ScenarioError, match="experiment"):
