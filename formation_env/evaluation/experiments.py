@@ -13,8 +13,9 @@ the simulation agrees.
 ``switching``      Section 5.2: the diamond, ``static`` vs ``dynamic``, big-loss
                    threshold 4, 20 and 40 frames, ``blob-bursts`` noise.
 ``courses``        Beyond the thesis: the ``switching`` comparison on the
-                   ``turns`` and ``obstacles`` courses with ``dynamic-ack`` and
-                   ``centralized`` added and 10% message loss.
+                   ``turns`` and ``obstacles`` courses with ``dynamic-ack``,
+                   ``centralized`` and ``dynamic + aids`` added and 10%
+                   message loss.
 ``heterogeneous``  Section 5.3: control graphs of the 7-, 8- and 9-robot teams,
                    drawn and tabulated, each driven along ``straight-6m``
                    and ``turns``: fixed graph, switching, and switching
@@ -112,31 +113,6 @@ def _switching(n: int, seed: int) -> list[Trial]:
 
 COURSE_POLICIES: tuple[str, ...] = ("static", "dynamic", "dynamic-ack", "centralized")
 
-
-def _courses(n: int, seed: int) -> list[Trial]:
-    return [
-        Trial(
-            f"{course}/{policy}/{threshold}",
-            policy,
-            "aibo-diamond",
-            course,
-            seed + k,
-            big_loss=threshold,
-            noise="blob-bursts",
-            message_loss=0.1,
-            focus="Shayke",
-        )
-        for course in ("turns", "obstacles")
-        for threshold in THRESHOLDS
-        for policy in COURSE_POLICIES
-        for k in range(n)
-    ]
-
-
-HETEROGENEOUS_COURSES: tuple[str, ...] = ("straight-6m", "turns")
-"""Courses the heterogeneous teams drive."""
-
-
 AIDED = "dynamic + aids"
 """The ``baseline`` of the heterogeneous trials that run ``dynamic`` with ``formation_aids``."""
 
@@ -146,6 +122,37 @@ _BASELINES: tuple[tuple[str, str, tuple[tuple[str, Any], ...]], ...] = (
     (AIDED, "dynamic", (("formation_aids", True),)),
 )
 """The heterogeneous experiment's baselines: label, policy, policy parameters."""
+
+
+def _course_baselines() -> tuple[tuple[str, str, tuple[tuple[str, Any], ...]], ...]:
+    """The courses experiment's baselines: every policy of COURSE_POLICIES, then the aided one."""
+    return (*((p, p, ()) for p in COURSE_POLICIES), _BASELINES[-1])
+
+
+def _courses(n: int, seed: int) -> list[Trial]:
+    return [
+        Trial(
+            f"{course}/{baseline}/{threshold}",
+            policy,
+            "aibo-diamond",
+            course,
+            seed + k,
+            big_loss=threshold,
+            noise="blob-bursts",
+            message_loss=0.1,
+            policy_params=params,
+            focus="Shayke",
+            labels=(("baseline", baseline),),
+        )
+        for course in ("turns", "obstacles")
+        for threshold in THRESHOLDS
+        for baseline, policy, params in _course_baselines()
+        for k in range(n)
+    ]
+
+
+HETEROGENEOUS_COURSES: tuple[str, ...] = ("straight-6m", "turns")
+"""Courses the heterogeneous teams drive."""
 
 
 def _heterogeneous(n: int, seed: int) -> list[Trial]:
@@ -224,10 +231,12 @@ EXPERIMENTS: dict[str, Experiment] = {
         "Switching on courses with turns and obstacles (beyond the thesis)",
         "The `switching` comparison on the `turns` and `obstacles` courses, with the "
         "acknowledged (`dynamic-ack`) and coordinator (`centralized`) protocols added and "
-        "10% of messages lost per receiver, so the protocols' differences show.",
+        "10% of messages lost per receiver, so the protocols' differences show, and `dynamic` "
+        "with the scripted baseline's formation aids and collision avoidance "
+        "(`dynamic + aids`: `formation_aids=true`).",
         _courses,
-        ("course", "policy", "big_loss"),
-        "policy",
+        ("course", "baseline", "big_loss"),
+        "baseline",
         strata=("course", "big_loss"),
         bars=tuple(
             Bar(

@@ -241,27 +241,42 @@ _COURSE_METRICS: tuple[tuple[str, Better, str], ...] = (
     ("switches", "lower", "fewer switches"),
 )
 
-COURSE_FINDINGS: tuple[Expectation, ...] = tuple(
-    Expectation(
-        metric,
-        "static",
-        "dynamic",
-        better,
-        f"as on the straight course: {text} (beyond the thesis)",
-        (("course", course),),
+COURSE_FINDINGS: tuple[Expectation, ...] = (
+    tuple(
+        Expectation(
+            metric,
+            "static",
+            "dynamic",
+            better,
+            f"as on the straight course: {text} (beyond the thesis)",
+            (("course", course),),
+        )
+        for course in ("turns", "obstacles")
+        for metric, better, text in _COURSE_METRICS
     )
-    for course in ("turns", "obstacles")
-    for metric, better, text in _COURSE_METRICS
-) + tuple(
-    Expectation(
-        "disagreements",
-        "dynamic",
-        variant,
-        "lower",
-        "acknowledged or coordinated "
-        "switching leaves robots with different graphs less often under message loss "
-        "(beyond the thesis)",
-        significant=False,
+    + tuple(
+        Expectation(
+            "disagreements",
+            "dynamic",
+            variant,
+            "lower",
+            "acknowledged or coordinated "
+            "switching leaves robots with different graphs less often under message loss "
+            "(beyond the thesis)",
+            significant=False,
+        )
+        for variant in ("dynamic-ack", "centralized")
     )
-    for variant in ("dynamic-ack", "centralized")
+    + tuple(
+        Expectation(
+            "formation_pct_both",
+            "dynamic",
+            "dynamic + aids",
+            "higher",
+            "the formation aids keep the diamond in formation longer (beyond the thesis)",
+            (("course", course),),
+            significant=False,
+        )
+        for course in ("turns", "obstacles")
+    )
 )

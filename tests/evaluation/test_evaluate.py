@@ -62,7 +62,7 @@ def test_experiment_trials_cover_the_thesis_design() -> None:
     }
     assert sorted({t.seed for t in switching}) == list(range(15))
     assert len(EXPERIMENTS["fixed"].trials(15)) == 75  # 5 graphs x 15
-    assert len(EXPERIMENTS["courses"].trials(2, seed=7)) == 2 * 4 * 3 * 2
+    assert len(EXPERIMENTS["courses"].trials(2, seed=7)) == 2 * 5 * 3 * 2
     assert {t.seed for t in EXPERIMENTS["courses"].trials(2, seed=7)} == {7, 8}
     heterogeneous = EXPERIMENTS["heterogeneous"].trials(1)
     assert len(heterogeneous) == 60  # 10 teams x 2 courses x 3 baselines
