@@ -4,7 +4,7 @@ Subcommands:
 
 * ``graph SCENARIO [--leader NAME] [--objective individual|social] [--json]``:
   the control graph and monitoring multi-graph, as a table or as the JSON
-  object of ``../shared/scenario-format.md``.
+  object the README's *Scenario format* section describes.
 * ``presets``: list the presets; ``show PRESET``: print a preset's YAML.
 * ``draw SCENARIO -o graph.png``: draw the control graph.
 * ``demo [--out results]``: the control graphs of every thesis preset.

@@ -6,7 +6,7 @@ A number read from YAML or JSON as a binary float is turned back into the
 decimal it was written as through its shortest round-trip ``repr``.
 
 Ranges are interval strings such as ``"[200, 1500]"`` or ``"(40, 90]"``: ``[``
-and ``]`` close an end, ``(`` and ``)`` open it (``../shared/scenario-format.md``).
+and ``]`` close an end, ``(`` and ``)`` open it (README, *Scenario format*).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 Robot types follow the thesis tables exactly (Table 3.1: ``type1``; Tables
 5.6-5.8: ``type2``-``type4``; Table 5.1: ``aibo``); lengths are in mm and angles
-in degrees. Formations use the frame of ``../shared/scenario-format.md``: x
+in degrees. Formations use the scenario format's frame (README): x
 points in the direction of movement, y to the left, and positions are rounded
 to 0.01 mm so that they are short exact decimals.
 

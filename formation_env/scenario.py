@@ -1,7 +1,7 @@
 """Scenario description: robot types with their sensor tables, robots, formation.
 
 The classes here are typed, frozen and validated when built; they follow
-``../shared/scenario-format.md`` to the letter. Lengths are in the scenario's
+the scenario format (README) to the letter. Lengths are in the scenario's
 ``length_unit`` (``mm`` in every thesis preset), angles in degrees, and every
 number is an exact :class:`~decimal.Decimal`. Reading and writing files lives in
 :mod:`formation_env.scenario_io`.

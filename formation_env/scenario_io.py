@@ -1,4 +1,4 @@
-"""Read and write scenario files (YAML or JSON), per ``../shared/scenario-format.md``.
+"""Read and write scenario files (YAML or JSON), in the format the README documents.
 
 Every problem is reported as a :class:`~formation_env.errors.ScenarioError`
 naming the field path (``robots[2].position``) and the bad value; unknown keys

@@ -4,7 +4,7 @@ Given a leader ``L``, every follower ``v`` gets the label ``(C(v), H(v))``: the
 least total weight of a monitoring path from ``v`` to ``L`` and, among those, the
 fewest hops. Its chosen edge ``(v -> u, k)`` minimises, in order, ``C(u) + w``,
 ``H(u) + 1``, the target id ``u`` and the sensor position ``k``
-(``../shared/scenario-format.md``). This is the modified Dijkstra of
+(README, *Scenario format*). This is the modified Dijkstra of
 Algorithms 3 and 4, computed exactly on integer weights.
 
 Labels are found by a single-target Dijkstra on the lexicographic weight

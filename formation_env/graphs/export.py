@@ -84,7 +84,7 @@ def _number(value: Fraction) -> int | float:
 
 
 def control_graph_to_json(control_graph: ControlGraph) -> dict[str, Any]:
-    """The object that ``formation-env graph --json`` prints (``../shared/scenario-format.md``).
+    """The object that ``formation-env graph --json`` prints (README, *Scenario format*).
 
     Exact values are rounded only here, to the nearest binary float.
     """

@@ -4,7 +4,7 @@ Every robot is tried as leader at once: one multi-source Dijkstra gives every
 robot's label toward every candidate, only robots in the single sink component
 of the monitoring graph can be legal leaders, and the tie-break pass runs once,
 for the winner. The leader minimises the sum of path costs ``C(v)``, then the
-sum of hops ``H(v)``, then its id (``../shared/scenario-format.md``).
+sum of hops ``H(v)``, then its id (README, *Scenario format*).
 
 The socially optimal graph is the minimum-cost spanning arborescence into the
 leader (Chu-Liu/Edmonds, :mod:`formation_env.graphs.arborescence`), computed on

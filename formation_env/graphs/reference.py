@@ -12,7 +12,7 @@ Python loops and no numpy:
   distance and bearing, and for each sensor ``k`` of ``i`` and each of its
   options a membership test; the cheapest covering option is the weight.
 - Algorithm 2 (``RemoveOcclusion``): for each bag of edges ``E_ij``, for each
-  third robot ``h``, the occlusion test of ``../shared/scenario-format.md``.
+  third robot ``h``, the occlusion test of the scenario format (README).
 - Algorithm 3 (``ModifiedDijkstraAlgorithm``): a heap Dijkstra toward the
   leader on labels ``(C(v), H(v))`` with the format's edge tie-breaks.
 - Algorithms 5 and 6 (``LeaderSelection``, ``EvaluateGraphWeight``): one such
