@@ -37,7 +37,10 @@ timed loop cycles through. Cases:
   default detection model; ``batch, switching`` the same with the
   ``blob-bursts`` noise and a big-loss threshold of 4 frames (the
   ``switching`` experiment's hardest setting, where about one team in six
-  runs the protocol's graph recomputation at any time).
+  runs the protocol's graph recomputation at any time); ``batch,
+  formation_aids`` the default model with ``formation_aids=true`` (every team
+  then runs its aids and protocol in Python every step: the leader broadcasts
+  each step).
 
 The ``resets`` column counts sub-environment (team) resets in the timed rounds.
 
@@ -228,7 +231,7 @@ def _formation_vector(scenario: str, num_envs: int) -> tuple[Runner, int]:
 
 
 def _formation_scripted(
-    scenario: str, num_envs: int, policy: str, switching: bool
+    scenario: str, num_envs: int, policy: str, switching: bool, aids: bool = False
 ) -> tuple[Runner, int]:
     """The scripted baseline driving a batch: protocol per team, controller and core batched."""
     from formation_env.baselines.batch import ScriptedTeams
@@ -240,7 +243,7 @@ def _formation_scripted(
     options = resolve_options(scenario, COURSE, None, MAX_CYCLES, noisy)
     core = TeamBatch(options, num_envs)
     core.reset(list(range(num_envs)))
-    teams = ScriptedTeams(core, policy, {})
+    teams = ScriptedTeams(core, policy, {"formation_aids": True} if aids else {})
     everyone = np.ones(num_envs, dtype=bool)
 
     def run(k: int) -> tuple[float, int]:
@@ -339,6 +342,15 @@ def cases() -> list[Case]:
             4,
             NUM_ENVS,
             lambda: _formation_scripted("aibo-diamond", NUM_ENVS, "dynamic", True),
+            versus="scripted",
+        )
+    )
+    result.append(
+        Case(
+            "formation scripted dynamic, batch, formation_aids",
+            4,
+            NUM_ENVS,
+            lambda: _formation_scripted("aibo-diamond", NUM_ENVS, "dynamic", False, aids=True),
             versus="scripted",
         )
     )
