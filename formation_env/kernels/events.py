@@ -39,6 +39,26 @@ B = npt.NDArray[np.bool_]
 
 
 @njit(cache=True)
+def _along(x: float, y: float, edges: F, e: int) -> float:
+    """Where on edge ``e`` the point nearest to ``(x, y)`` lies: its fraction in [0, 1]."""
+    ax, ay = edges[e, 0], edges[e, 1]
+    ex, ey = edges[e, 2] - ax, edges[e, 3] - ay
+    length2 = ex * ex + ey * ey
+    if length2 > 0.0:
+        t: float = min(1.0, max(0.0, ((x - ax) * ex + (y - ay) * ey) / length2))
+        return t
+    return 0.0
+
+
+@njit(cache=True)
+def _crosses(x: float, y: float, edges: F, e: int) -> bool:
+    """Whether edge ``e`` crosses the ray from ``(x, y)`` to the right (the even-odd rule)."""
+    ax, ay, by = edges[e, 0], edges[e, 1], edges[e, 3]
+    crosses: bool = (ay > y) != (by > y) and x < ax + (y - ay) * (edges[e, 2] - ax) / (by - ay)
+    return crosses
+
+
+@njit(cache=True)
 def _touches(x: float, y: float, reach: float, first: int, end: int, edges: F) -> int:
     """Where a disc at ``(x, y)`` with radius plus tolerance ``reach`` is: 1 on an edge.
 
@@ -49,17 +69,12 @@ def _touches(x: float, y: float, reach: float, first: int, end: int, edges: F) -
     inside = False
     for e in range(first, end):
         ax, ay = edges[e, 0], edges[e, 1]
-        ex, ey = edges[e, 2] - ax, edges[e, 3] - ay
-        px, py = x - ax, y - ay
-        length2 = ex * ex + ey * ey
-        t = 0.0
-        if length2 > 0.0:
-            t = min(1.0, max(0.0, (px * ex + py * ey) / length2))
-        dx, dy = px - t * ex, py - t * ey
+        t = _along(x, y, edges, e)
+        dx, dy = x - ax - t * (edges[e, 2] - ax), y - ay - t * (edges[e, 3] - ay)
         limit = reach + edges[e, 4]
         if dx * dx + dy * dy <= limit * limit:
             return 1
-        if (ay > y) != (edges[e, 3] > y) and x < ax + (y - ay) * ex / ey:
+        if _crosses(x, y, edges, e):
             inside = not inside
     return 2 if inside else 0
 
@@ -189,17 +204,13 @@ def fill_proximity(
                 near, nx, ny = math.inf, 0.0, 0.0
                 for e in range(parts[k, 0], parts[k, 1]):
                     ax, ay = edges[e, 0], edges[e, 1]
-                    ex, ey = edges[e, 2] - ax, edges[e, 3] - ay
-                    px, py = x - ax, y - ay
-                    length2 = ex * ex + ey * ey
-                    t = 0.0
-                    if length2 > 0.0:
-                        t = min(1.0, max(0.0, (px * ex + py * ey) / length2))
-                    dx, dy = ax + t * ex - x, ay + t * ey - y
+                    t = _along(x, y, edges, e)
+                    dx = ax + t * (edges[e, 2] - ax) - x
+                    dy = ay + t * (edges[e, 3] - ay) - y
                     gap = math.sqrt(dx * dx + dy * dy) - body[i] - edges[e, 4]
                     if gap < near:
                         near, nx, ny = gap, dx, dy
-                    if (ay > y) != (edges[e, 3] > y) and x < ax + (y - ay) * ex / ey:
+                    if _crosses(x, y, edges, e):
                         inside = not inside
                 if inside and parts[k, 2] == 1:
                     near = -1.0  # inside a solid polygon: touching, towards its nearest edge
