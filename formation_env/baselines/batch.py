@@ -327,17 +327,17 @@ class ScriptedTeams:
         assert self.aids is not None
         halted, names = self._halted, self._names
         halted[:] = False
-        rows: list[dict[str, npt.NDArray[np.float32]]] = []
-        for t in np.flatnonzero(running).tolist():
-            row = {name: obs[t, i] for i, name in enumerate(names)}
-            rows.append(row)
-            inboxes = self.aids[t].exchange(row)
+        teams = np.flatnonzero(running).tolist()
+        rows = [{name: obs[t, i] for i, name in enumerate(names)} for t in teams]
+        for t, row in zip(teams, rows, strict=True):
+            aids = self.aids[t]
+            inboxes = aids.exchange(row)
             if self.protocols is not None:
                 for name in self.protocols[t].step(row, inboxes):
-                    halted[t, names.index(name)] = True
-            self.aids[t].prepare(row)
+                    halted[t, aids._index[name]] = True
+            aids.prepare(row)
         actions = self.controller.act(obs, halted, live, self._feed if self._fed else None)
-        for t, row in zip(np.flatnonzero(running).tolist(), rows, strict=True):
+        for t, row in zip(teams, rows, strict=True):
             self.aids[t].send(row)
         self.core.advance(actions.astype(np.float64))
 
