@@ -56,13 +56,19 @@ reachable window, ``view_margin`` inside its edges.
 **Dead reckoning** (``dead_reckoning``, with a usable message). A follower
 that has lost its target keeps its estimate for ``coast_time`` and then,
 without this aid, lets it go stale (it slows to a stop) and turns in place.
-With it, once the detection is ``coast_time`` old, the estimate moves on
-with the rigid formation's velocity instead (``v_L - w_L dy`` along
-``theta_F``, and ``w_L dx`` across it with ``turn_aware``) and never goes
-stale while messages come: the follower keeps driving to its slot beside
-the predicted target and keeps its sensor aimed there, where the target
-most likely is (it fell behind giving way to an obstacle, or a fault hid
-the target). A detection corrects the estimate as always.
+With it the leader's message also carries its position ``(x_L, y_L)`` from
+its own odometry. All robots start facing the formation's heading, so in
+follower ``i``'s odometry frame the leader stands at
+``s_L - s_i + (x_L, y_L)`` (``s`` the formation's positions), moved on by
+``v_L a dt`` along ``h`` for the message's age, and the target at that plus
+``R(theta_F) (dx, dy)``, moving with the rigid formation's velocity
+(``v_L - w_L dy`` along ``theta_F``, ``w_L dx`` across it with
+``turn_aware``). Once a follower's detection is ``coast_time`` old, or it has
+a new target it has not seen yet, its estimate is put there every step and
+never goes stale while messages come: the follower keeps driving to its slot
+and keeps its sensor aimed where the target most likely is (it fell behind
+giving way to an obstacle, or a fault hid the target). A detection corrects
+the estimate as always.
 
 **Formation feedback** (``formation_feedback``). Each follower reports its
 lag: how far it is from its slot as it estimates it,

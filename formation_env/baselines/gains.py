@@ -91,10 +91,12 @@ class ControllerGains:
             law steers (``offset`` ahead of the centre) aims where it is when
             the robot heads along its own circle of the rigid turn, so the
             centre itself reaches the slot.
-        dead_reckoning: Formation aid: with a fresh leader message, a
-            follower's estimate of a target it lost moves on with the rigid
-            formation once ``coast_time`` has passed, instead of going stale:
-            the follower keeps driving to its slot and aiming its sensor there.
+        dead_reckoning: Formation aid: the leader also broadcasts its
+            odometry position; with a fresh message, a follower whose target
+            has been lost for ``coast_time`` (or is new and unseen) puts its
+            estimate where the leader's pose and the formation's shape say,
+            instead of letting it go stale: it keeps driving to its slot and
+            aiming its sensor there.
         avoidance: Followers keep off obstacles and walls with a control
             barrier on the proximity reading (the observation's
             ``obstacle_gap``): the speed towards the nearest obstacle may not
