@@ -117,3 +117,24 @@ def test_the_diamond_passes_the_pole_without_touching_it():
     )  # fmt: skip
     assert kept.metrics["collisions"] == 0 and kept.metrics["hidden_target_steps"] > 0
     assert bumped.metrics["collisions"] > 0
+
+
+@pytest.mark.parametrize("course", ["straight-6m", "turns", "obstacles", "pillars"])
+@pytest.mark.parametrize("scenario", ["aibo-triangle", "square-8-mixed"])
+def test_the_aided_baseline_keeps_these_teams_off_everything(scenario, course):
+    """With the aids these teams never touch; the plain controller touches on some course."""
+    from formation_env.baselines.batch import run_scripted_batch
+
+    seeds = [1, 2, 3]
+    aided = run_scripted_batch(
+        "dynamic", scenario, course, seeds, policy_params={"formation_aids": True}
+    )
+    assert [r.metrics["collisions"] for r in aided] == [0, 0, 0]
+
+
+@pytest.mark.parametrize("scenario", ["aibo-triangle", "square-8-mixed"])
+def test_the_plain_controller_touches_on_pillars(scenario):
+    from formation_env.baselines.batch import run_scripted_batch
+
+    plain = run_scripted_batch("dynamic", scenario, "pillars", [1, 2, 3])
+    assert sum(r.metrics["collisions"] for r in plain) > 0
