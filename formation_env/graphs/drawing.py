@@ -197,7 +197,13 @@ def _arrow(
     px, py = (uy, -ux) if rad > 0 else (-uy, ux)
     ha = "left" if px > 0.35 else "right" if px < -0.35 else "center"
     va = "bottom" if py > 0.35 else "top" if py < -0.35 else "center"
-    text = dict(_LABEL_TEXT, ha=ha, va=va, fontsize=7 if rad == 0 else 6, color=style["color"])
+    text: dict[str, Any] = {
+        **_LABEL_TEXT,
+        "ha": ha,
+        "va": va,
+        "fontsize": 7 if rad == 0 else 6,
+        "color": style["color"],
+    }
     ax.annotate(label, (mx, my), xytext=(4 * px, 4 * py), **text)
 
 
