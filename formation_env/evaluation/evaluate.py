@@ -34,6 +34,7 @@ from formation_env.errors import ScenarioError
 from formation_env.evaluation.experiments import EXPERIMENTS, experiment
 from formation_env.evaluation.report import means_table, p_table, verdict_table, verdicts
 from formation_env.evaluation.spec import Experiment
+from formation_env.evaluation.stats import detectable_effect
 from formation_env.evaluation.summary import summarise, write_csv
 from formation_env.evaluation.trials import PER_ROBOT_KEYS, check_backend, run_trials
 from formation_env.files import replace_directory
@@ -276,6 +277,41 @@ def _graphs(spec: Experiment, folder: Path, draw: bool) -> str:
     return "\n".join(lines) + "\n"
 
 
+_VERDICT_RULES = (
+    "Each line tests one finding of the thesis in one stratum: `b - a` is the difference of "
+    "means with its 95% Welch interval, Hedges' g the standardised difference with its 95% "
+    "interval. p-values are two-tailed Welch tests, Holm-adjusted over this table (equivalence "
+    "tests over the table's equivalence tests). A direction (`<`, `>`; `*` where the thesis "
+    "found it significant) **agrees** when the adjusted p < 0.05 in that direction and "
+    '**disagrees** when it is significant the other way. A "no difference" finding '
+    "(`≈ ±margin`, a cell the thesis found not significant) agrees only when the equivalence "
+    "test (TOST within the margin) shows it and disagrees when a difference is significant. "
+    "Anything else is **inconclusive**: too few trials to tell."
+)
+
+
+def _power_note(found: list[dict[str, Any]]) -> list[str]:
+    """A paragraph: the smallest effect this run detects, unadjusted and at Holm's first step."""
+    sizes = [(v["n_a"], v["n_b"]) for v in found if v["n_a"] >= 2 and v["n_b"] >= 2]
+    if not sizes:
+        return []
+    n_a, n_b = min(sizes, key=lambda ab: min(ab))
+    m = sum(1 for v in found if v["p"] is not None and not math.isnan(v["p"]))
+    plain = detectable_effect(n_a, n_b)
+    strict = detectable_effect(n_a, n_b, 0.05 / max(m, 1))
+
+    def g(value: float) -> str:
+        return "beyond what can be computed" if math.isnan(value) else f"{value:.2f}"
+
+    return [
+        f"Power: with {n_a} and {n_b} trials on the two sides (the table's smallest), a "
+        f"two-sided test at 5% detects a difference of g = {g(plain)} standard deviations "
+        f"with 80% power; at Holm's strictest step over the {m} tests (5%/{m}), g = "
+        f"{g(strict)}. Smaller true effects are likely to come out inconclusive.",
+        "",
+    ]
+
+
 def _report(
     spec: Experiment,
     summary: dict[str, Any],
@@ -310,6 +346,9 @@ def _report(
         "",
         "Verdict counts: " + ", ".join(f"{k} {n}" for k, n in sorted(tally.items())) + ".",
         "",
+        _VERDICT_RULES,
+        "",
+        *_power_note(found),
         verdict_table(found) if found else "(no expectations)",
         "",
         "## Means and 95% intervals",

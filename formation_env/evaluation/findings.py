@@ -18,74 +18,149 @@ __all__ = [
     "SWITCHING_FINDINGS",
 ]
 
+DISTANCE_MARGIN_MM = 50.0
+"""Equivalence margin of Shayke's distance error, mm: a third of the thesis's
+15 cm distance tolerance (Section 5.2), the smallest change of the mean error
+that moves a sizeable share of steps across the tolerance."""
+
+PERCENT_MARGIN = 10.0
+"""Equivalence margin of a percentage of time, in percentage points: a tenth of
+the scale, i.e. 5 s of a 50 s course."""
+
+_Cell = tuple[Better, float | None]
+"""One cell of a thesis table: the direction and the thesis's p-value (None: not printed)."""
+
+
+def _cells(
+    metric: str,
+    source: str,
+    text: str,
+    cells: dict[int | None, _Cell],
+    margin: float | None = None,
+) -> tuple[Expectation, ...]:
+    """One finding per cell of a thesis table (``None``: the table's "Total" row).
+
+    A cell the thesis found not significant (p >= 0.05) is a "no difference"
+    finding, judged by equivalence within ``margin``; a significant cell keeps
+    its direction (``"differs"`` where the text gives none).
+    """
+    out = []
+    for threshold, (better, p) in cells.items():
+        shown = "" if p is None else f", p = {p:.2g}"
+        where_text = "total" if threshold is None else f"{threshold} consecutive losses"
+        significant = p is None or p < 0.05
+        judged: Better = better if significant else "same"
+        out.append(
+            Expectation(
+                metric,
+                "static",
+                "dynamic",
+                judged,
+                f"{text} ({source}, {where_text}{shown})",
+                () if threshold is None else (("big_loss", threshold),),
+                significant=significant,
+                margin=margin if judged == "same" else None,
+                split=False,
+            )
+        )
+    return tuple(out)
+
+
 SWITCHING_FINDINGS: tuple[Expectation, ...] = (
-    Expectation(
+    *_cells(
         "shayke_leader_distance_error_mm",
-        "static",
-        "dynamic",
-        "same",
-        "no unequivocal improvement in Shayke's distance to the leader (Fig. 5.8, Table 5.2: "
-        "total p = 0.74)",
-        significant=False,
+        "Fig. 5.8, Table 5.2",
+        "no unequivocal improvement in Shayke's distance to the leader",
+        {
+            4: ("lower", 0.670),
+            20: ("differs", 0.0382),
+            40: ("lower", 0.870),
+            None: ("lower", 0.736),
+        },
+        DISTANCE_MARGIN_MM,
     ),
-    Expectation(
+    *_cells(
         "shayke_leader_angle_error_deg",
-        "static",
-        "dynamic",
-        "lower",
-        "smaller angle error to the leader (Fig. 5.9, Table 5.2: total p = 1.5e-8)",
+        "Fig. 5.9, Table 5.2",
+        "smaller angle error to the leader",
+        {
+            4: ("lower", 0.0085),
+            20: ("lower", 4.7e-4),
+            40: ("lower", 1.3e-5),
+            None: ("lower", 1.5e-8),
+        },
     ),
-    Expectation(
+    *_cells(
         "shayke_leader_position_error_mm",
-        "static",
-        "dynamic",
-        "lower",
-        "significantly smaller placement error of Shayke under all three thresholds (Fig. 5.11)",
+        "Fig. 5.11",
+        "significantly smaller placement error of Shayke under all three thresholds",
+        {4: ("lower", None), 20: ("lower", None), 40: ("lower", None)},
     ),
-    Expectation(
+    *_cells(
         "course_time_s",
-        "static",
-        "dynamic",
-        "lower",
-        "shorter time to finish the course (Fig. 5.12, Table 5.3: total p = 5e-13)",
+        "Fig. 5.12, Table 5.3",
+        "shorter time to finish the course",
+        {
+            4: ("lower", 9.2e-6),
+            20: ("lower", 1.0e-7),
+            40: ("lower", 2.7e-5),
+            None: ("lower", 5e-13),
+        },
     ),
-    Expectation(
+    *_cells(
         "connected_pct",
-        "static",
-        "dynamic",
-        "higher",
-        "the group stays connected longer, and about equally at every threshold "
-        "(Fig. 5.13: p = 2.4e-15)",
+        "Fig. 5.13",
+        "the group stays connected longer",
+        {None: ("higher", 2.4e-15)},
     ),
-    Expectation(
+    *_cells(
         "formation_pct_distance",
-        "static",
-        "dynamic",
-        "higher",
-        "formation kept longer in distance (Fig. 5.14-a, Table 5.4: total p = 6e-5)",
+        "Fig. 5.14-a, Table 5.4",
+        "formation kept longer in distance",
+        {
+            4: ("higher", 0.129),
+            20: ("higher", 6.3e-4),
+            40: ("higher", 0.044),
+            None: ("higher", 6.1e-5),
+        },
+        PERCENT_MARGIN,
     ),
-    Expectation(
+    *_cells(
         "formation_pct_angle",
-        "static",
-        "dynamic",
-        "higher",
-        "formation kept longer in angle (Fig. 5.14-b, Table 5.4: total p < 1e-7)",
+        "Fig. 5.14-b, Table 5.4",
+        "formation kept longer in angle",
+        {
+            4: ("higher", 2.9e-6),
+            20: ("higher", 1.5e-4),
+            40: ("higher", 3.7e-5),
+            None: ("higher", None),
+        },
     ),
-    Expectation(
+    *_cells(
         "formation_pct_both",
-        "static",
-        "dynamic",
-        "higher",
-        "formation kept longer in both (Fig. 5.14-c, Table 5.4: total p < 1e-7)",
+        "Fig. 5.14-c, Table 5.4",
+        "formation kept longer in distance and angle",
+        {
+            4: ("higher", 1e-7),
+            20: ("higher", 8.5e-6),
+            40: ("higher", 3.9e-6),
+            None: ("higher", None),
+        },
     ),
-    Expectation(
+    *_cells(
         "switches",
-        "static",
-        "dynamic",
-        "lower",
-        "fewer calls to the switching procedure (Table 5.5: total p = 6.7e-13)",
+        "Table 5.5",
+        "fewer calls to the switching procedure",
+        {
+            4: ("lower", 1.9e-5),
+            20: ("lower", 9.9e-8),
+            40: ("lower", 3.0e-6),
+            None: ("lower", 6.7e-13),
+        },
     ),
 )
+"""The thesis's Section 5.2 findings, one per cell of its Tables 5.2-5.5 and Figures 5.11 and
+5.13 (Table 5.4 prints the angle and both totals as 0.0000000: p < 5e-8)."""
 
 SWITCHING_BARS: tuple[Bar, ...] = (
     Bar(

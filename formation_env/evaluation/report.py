@@ -1,25 +1,36 @@
 """Verdicts against the thesis's findings, and the Markdown report of an experiment.
 
-:func:`verdicts` tests each :class:`~.experiments.Expectation` of an
-experiment on its rows, per stratum (say, per big-loss threshold) and in
-total, as Tables 5.2-5.5 do: means of both sides, the two-tailed Welch
-p-value, and one of
+:func:`verdicts` tests each :class:`~.spec.Expectation` of an experiment on
+its rows, per stratum (say, per big-loss threshold) and in total, as Tables
+5.2-5.5 do. Each entry gives both sides' means and sizes, the difference of
+means ``b - a`` with its 95% Welch interval (``effect``), Hedges' g with its
+95% interval (``hedges_g``), the two-tailed Welch p-value ``p`` and
+``p_holm``, Holm-adjusted over every entry of the experiment's table; for a
+"no difference" finding also the equivalence test's p-value
+(``equivalence_p``, Welch TOST within the finding's ``margin``) and its Holm
+adjustment over the table's equivalence tests (``equivalence_p_holm``).
+The verdict uses the adjusted values, at ``ALPHA`` = 0.05:
 
-* ``agrees``: the difference has the thesis's direction, and is significant
-  (p < 0.05) where the thesis reported significance; for a "no difference"
-  finding, p >= 0.05;
-* ``same direction, not significant``: the thesis's direction, p >= 0.05,
-  where the thesis reported a significant difference;
-* ``opposite direction``: the other way, p >= 0.05; ``disagrees``: the other
-  way and significant, or a significant difference where the thesis found none;
+* a directional finding (``lower`` / ``higher``): ``agrees`` when the
+  difference is significant in the thesis's direction, ``disagrees`` when it
+  is significant the other way, ``inconclusive`` otherwise;
+* ``same`` (no difference): ``agrees`` when equivalence within the margin is
+  shown, ``disagrees`` when a difference is significant and equivalence is
+  not shown, ``inconclusive`` otherwise;
+* ``differs`` (a significant difference, direction not given): ``agrees``
+  when significant, else ``inconclusive``;
 * ``no data``: a side has no finite value.
 
+A too small run is never read as agreement: "not significant" alone is
+``inconclusive``.
+
 >>> rows = [{"policy": p, "switches": v} for p, v in
-...         [("static", 9), ("static", 11), ("dynamic", 2), ("dynamic", 3)]]
+...         [("static", 9), ("static", 11), ("static", 10), ("dynamic", 2), ("dynamic", 3),
+...          ("dynamic", 2)]]
 >>> from formation_env.evaluation.spec import Expectation
 >>> v = judge(rows, Expectation("switches", "static", "dynamic", "lower", ""), "policy")
->>> v["verdict"], v["mean_a"], v["mean_b"]
-('agrees', 10.0, 2.5)
+>>> v["verdict"], v["mean_a"], round(v["effect"]["estimate"], 2)
+('agrees', 10.0, -7.67)
 """
 
 from __future__ import annotations
@@ -29,29 +40,84 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from formation_env.evaluation.spec import Expectation, Experiment
-from formation_env.evaluation.stats import finite, mean_ci, welch
+from formation_env.evaluation.stats import (
+    finite,
+    hedges_g,
+    holm,
+    mean_ci,
+    mean_difference,
+    tost,
+    welch,
+)
 from formation_env.evaluation.summary import metric_values
 
-__all__ = ["judge", "markdown_table", "means_table", "p_table", "verdict_table", "verdicts"]
+__all__ = [
+    "ALPHA",
+    "decide",
+    "judge",
+    "markdown_table",
+    "means_table",
+    "p_table",
+    "verdict_table",
+    "verdicts",
+]
 
 ALPHA = 0.05
-"""Significance level of the verdicts."""
+"""Significance level of the verdicts (after Holm's adjustment)."""
+
+VERDICTS: tuple[str, ...] = ("agrees", "disagrees", "inconclusive", "no data")
+"""Every verdict :func:`decide` gives."""
 
 Row = Mapping[str, Any]
+
+
+def decide(
+    better: str, mean_a: float, mean_b: float, p: float, equivalence_p: float | None = None
+) -> str:
+    """The verdict of one finding from its means and (adjusted) p-values (module docstring)."""
+    if math.isnan(mean_a) or math.isnan(mean_b):
+        return "no data"
+    significant = not math.isnan(p) and p < ALPHA
+    if better == "same":
+        eq = math.nan if equivalence_p is None else equivalence_p
+        if not math.isnan(eq) and eq < ALPHA:
+            return "agrees"
+        return "disagrees" if significant else "inconclusive"
+    if not significant:
+        return "inconclusive"
+    if better == "differs":
+        return "agrees"
+    wanted = mean_b < mean_a if better == "lower" else mean_b > mean_a
+    return "agrees" if wanted else "disagrees"
+
+
+def _interval(values: tuple[float, float, float]) -> dict[str, float]:
+    estimate, low, high = values
+    return {"estimate": estimate, "ci_low": low, "ci_high": high}
 
 
 def judge(rows: Sequence[Row], expectation: Expectation, compare: str) -> dict[str, Any]:
     """Test one expectation on ``rows`` (already restricted to one stratum).
 
+    The verdict here is the finding's own, unadjusted (a family of one);
+    :func:`verdicts` adjusts over the experiment's table.
+
     Returns:
-        ``{"metric", "a", "b", "mean_a", "mean_b", "n_a", "n_b", "p", "verdict"}``.
+        ``{"metric", "a", "b", "mean_a", "mean_b", "n_a", "n_b", "effect",
+        "hedges_g", "p", "margin", "equivalence_p", "verdict"}``; ``effect``
+        and ``hedges_g`` are ``{"estimate", "ci_low", "ci_high"}``;
+        ``margin`` and ``equivalence_p`` are ``None`` but for ``same``.
     """
     e = expectation
     side_a = metric_values([r for r in rows if r[compare] == e.a], e.metric)
     side_b = metric_values([r for r in rows if r[compare] == e.b], e.metric)
     mean_a, mean_b = mean_ci(side_a)[0], mean_ci(side_b)[0]
     p = welch(side_a, side_b)
-    out = {
+    equivalence = None
+    if e.better == "same":
+        assert e.margin is not None  # Expectation checks it
+        equivalence = tost(side_a, side_b, e.margin)
+    return {
         "metric": e.metric,
         "a": e.a,
         "b": e.b,
@@ -59,36 +125,29 @@ def judge(rows: Sequence[Row], expectation: Expectation, compare: str) -> dict[s
         "mean_b": mean_b,
         "n_a": int(finite(side_a).size),
         "n_b": int(finite(side_b).size),
+        "effect": _interval(mean_difference(side_a, side_b)),
+        "hedges_g": _interval(hedges_g(side_a, side_b)),
         "p": p,
+        "margin": e.margin,
+        "equivalence_p": equivalence,
+        "verdict": decide(e.better, mean_a, mean_b, p, equivalence),
     }
-    significant = not math.isnan(p) and p < ALPHA
-    if math.isnan(mean_a) or math.isnan(mean_b):
-        verdict = "no data"
-    elif e.better == "same":
-        verdict = "disagrees" if significant else "agrees"
-    else:
-        wanted = mean_b < mean_a if e.better == "lower" else mean_b > mean_a
-        if mean_a == mean_b:
-            verdict = "no difference"
-        elif wanted:
-            verdict = "agrees" if significant or not e.significant else "same direction, n.s."
-        else:
-            verdict = "disagrees" if significant else "opposite direction"
-    out["verdict"] = verdict
-    return out
 
 
 def verdicts(rows: Sequence[Row], experiment: Experiment) -> list[dict[str, Any]]:
-    """Every expectation of ``experiment``, per stratum and in total.
+    """Every expectation of ``experiment``, per stratum and in total, Holm-adjusted.
 
     The strata are the experiment's ``strata`` columns that an expectation's
-    ``where`` does not fix; ``stratum`` is ``{}`` for the total over them.
+    ``where`` does not fix (none when its ``split`` is off); ``stratum`` is
+    ``{}`` for the total over them. ``p_holm`` adjusts ``p`` over every entry
+    returned; ``equivalence_p_holm`` adjusts ``equivalence_p`` over the
+    entries that have one; the verdicts use the adjusted values.
     """
     out = []
     for e in experiment.expectations:
         kept = [r for r in rows if all(r.get(c) == v for c, v in e.where)]
         fixed = {c for c, _ in e.where}
-        strata = [c for c in experiment.strata if c not in fixed]
+        strata = [c for c in experiment.strata if c not in fixed] if e.split else []
         cases: list[tuple[dict[str, Any], list[Row]]] = []
         if strata:
             groups: dict[tuple[Any, ...], list[Row]] = {}
@@ -104,9 +163,24 @@ def verdicts(rows: Sequence[Row], experiment: Experiment) -> list[dict[str, Any]
                     "where": dict(e.where),
                     "stratum": stratum,
                     "better": e.better,
+                    "significant": e.significant,
                     "thesis": e.thesis,
                 }
             )
+    for entry, adjusted in zip(out, holm([v["p"] for v in out]), strict=True):
+        entry["p_holm"] = adjusted
+    tested = [v for v in out if v["equivalence_p"] is not None]
+    for entry, adjusted in zip(tested, holm([v["equivalence_p"] for v in tested]), strict=True):
+        entry["equivalence_p_holm"] = adjusted
+    for entry in out:
+        entry.setdefault("equivalence_p_holm", None)
+        entry["verdict"] = decide(
+            entry["better"],
+            entry["mean_a"],
+            entry["mean_b"],
+            entry["p_holm"],
+            entry["equivalence_p_holm"],
+        )
     return out
 
 
@@ -159,8 +233,30 @@ def p_table(summary: Mapping[str, Any], metrics: Sequence[str]) -> str:
     return markdown_table(["pair", "within", *metrics], rows)
 
 
+def _ci(interval: Mapping[str, Any]) -> str:
+    """``estimate [low, high]``, the estimate alone without an interval, ``-`` without either."""
+
+    def number(key: str) -> float:
+        value = interval.get(key)
+        return math.nan if value is None else float(value)
+
+    estimate, low, high = number("estimate"), number("ci_low"), number("ci_high")
+    if math.isnan(estimate):
+        return "-"
+    if math.isnan(low) or math.isnan(high):
+        return _fmt(estimate)
+    return f"{_fmt(estimate)} [{_fmt(low)}, {_fmt(high)}]"
+
+
 def verdict_table(found: Sequence[Mapping[str, Any]]) -> str:
-    """The verdicts as a Markdown table, one line per expectation and stratum."""
+    """The verdicts as a Markdown table, one line per expectation and stratum.
+
+    Columns: where it holds, the thesis's claim (``≈`` with the margin for
+    "no difference", ``≠`` for a difference of unknown direction, ``*`` where
+    the thesis found it significant), both means, ``b - a`` and Hedges' g with
+    95% intervals, Welch p and its Holm adjustment, the equivalence test's
+    Holm-adjusted p, the verdict and the thesis's source.
+    """
     rows = []
     for v in found:
         place = {**v["where"], **v["stratum"]}
@@ -168,18 +264,40 @@ def verdict_table(found: Sequence[Mapping[str, Any]]) -> str:
         where = where or ", ".join(f"{k} = {x}" for k, x in v["where"].items()) or "all"
         if not v["stratum"]:
             where += " (total)" if where != "all" else ""
-        expected = {"lower": "<", "higher": ">", "same": "≈"}[v["better"]]
+        expected = {"lower": "<", "higher": ">", "same": "≈", "differs": "≠"}[v["better"]]
+        claim = f"{v['b']} {expected} {v['a']}"
+        if v["better"] == "same" and v.get("margin") is not None:
+            claim += f" (±{_fmt(float(v['margin']))})"
+        elif v.get("significant", True) and v["better"] != "same":
+            claim += " *"
         rows.append(
             [
                 v["metric"],
                 where,
-                f"{v['b']} {expected} {v['a']}",
+                claim,
                 v["mean_a"],
                 v["mean_b"],
+                _ci(v.get("effect", {})),
+                _ci(v.get("hedges_g", {})),
                 v["p"],
+                v.get("p_holm"),
+                v.get("equivalence_p_holm"),
                 f"**{v['verdict']}**",
                 v["thesis"],
             ]
         )
-    header = ["metric", "where", "thesis", "mean a", "mean b", "p (Welch)", "verdict", "source"]
+    header = [
+        "metric",
+        "where",
+        "thesis",
+        "mean a",
+        "mean b",
+        "b - a [95% CI]",
+        "Hedges' g [95% CI]",
+        "p (Welch)",
+        "p (Holm)",
+        "equivalence p (Holm)",
+        "verdict",
+        "source",
+    ]
     return markdown_table(header, rows)

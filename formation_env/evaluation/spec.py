@@ -8,6 +8,7 @@ tests (:mod:`.report`); :class:`Bar` and :class:`FormationPlot` name figures
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -15,10 +16,13 @@ from typing import Any, Literal
 from formation_env.errors import ScenarioError
 from formation_env.evaluation.trials import Trial
 
-__all__ = ["Bar", "Better", "Expectation", "Experiment", "FormationPlot"]
+__all__ = ["BETTER", "Bar", "Better", "Expectation", "Experiment", "FormationPlot"]
 
-Better = Literal["lower", "higher", "same"]
-"""Direction of a finding: the other side lower, higher, or no significant difference."""
+Better = Literal["lower", "higher", "same", "differs"]
+"""What a finding says of the other side: lower, higher, no difference (within a
+margin), or different in a direction the thesis does not give."""
+
+BETTER: tuple[str, ...] = ("lower", "higher", "same", "differs")
 
 
 @dataclass(frozen=True)
@@ -30,11 +34,19 @@ class Expectation:
         a: Reference value of the compared column (e.g. ``"static"``).
         b: The other value (e.g. ``"dynamic"``).
         better: ``"lower"`` / ``"higher"``: the thesis found ``b`` lower /
-            higher than ``a``; ``"same"``: no significant difference.
+            higher than ``a``; ``"same"``: no difference (a cell the thesis
+            found not significant, judged by equivalence within ``margin``);
+            ``"differs"``: a significant difference whose direction the
+            thesis does not give.
         thesis: What the thesis says, with its figure or table.
         where: Restrict to rows with these ``(column, value)`` pairs.
-        significant: Whether the thesis reported the difference as significant
-            (then agreement needs p < 0.05 too).
+        significant: Whether the thesis tested the difference and found it
+            significant (reported beside the verdict; the verdict's own rule
+            is in :mod:`.report`).
+        margin: For ``"same"``: the largest difference of means that counts
+            as none, in the metric's unit, with its reason in ``thesis``.
+        split: Judge per stratum of the experiment as well as in total
+            (``False``: the total only, as for a thesis table's "Total" row).
     """
 
     metric: str
@@ -44,6 +56,18 @@ class Expectation:
     thesis: str
     where: tuple[tuple[str, Any], ...] = ()
     significant: bool = True
+    margin: float | None = None
+    split: bool = True
+
+    def __post_init__(self) -> None:
+        if self.better not in BETTER:
+            raise ScenarioError("better", f"expected one of {list(BETTER)}, got {self.better!r}")
+        if self.better == "same":
+            m = self.margin
+            if isinstance(m, bool) or not isinstance(m, int | float) or not 0 < m < math.inf:
+                raise ScenarioError(
+                    "margin", f"a 'same' finding needs a positive finite margin, got {m!r}"
+                )
 
 
 @dataclass(frozen=True)

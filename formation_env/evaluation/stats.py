@@ -14,6 +14,8 @@ error mean of a robot that never followed) still summarises over the others.
   interval (inverting the noncentral t distribution).
 * :func:`tost`: Welch's two one-sided tests of equivalence within a margin.
 * :func:`holm`: Holm's step-down adjustment of a family of p-values.
+* :func:`detectable_effect`: the smallest standardised difference a design
+  detects with a given power (the power note of a report).
 
 >>> mean, low, high = mean_ci([1.0, 2.0, 3.0])
 >>> mean, round(low, 4), round(high, 4)
@@ -266,3 +268,46 @@ def holm(p_values: Iterable[float | None]) -> list[float]:
         running = max(running, min(1.0, (m - rank) * p))
         out[i] = running
     return out
+
+
+def detectable_effect(n_a: int, n_b: int, alpha: float = 0.05, power: float = 0.8) -> float:
+    """The smallest standardised difference a two-sided t-test detects with ``power``.
+
+    The difference of means in units of the (common) standard deviation at
+    which the two-sided two-sample t-test at level ``alpha`` rejects with
+    probability ``power``, from the noncentral t distribution with
+    ``n_a + n_b - 2`` degrees of freedom. Read it against :func:`hedges_g`:
+    a smaller true effect is likely to come out ``inconclusive``.
+
+    Returns:
+        The effect size (> 0); NaN when a side has fewer than 2 trials, or
+        where scipy's noncentral t cannot be evaluated (2-3 trials a side at
+        a tiny ``alpha``).
+
+    Raises:
+        ScenarioError: ``alpha`` or ``power`` not strictly between 0 and 1.
+    """
+    for name, value in (("alpha", alpha), ("power", power)):
+        if not 0.0 < value < 1.0:
+            raise ScenarioError(name, f"must be strictly between 0 and 1, got {value!r}")
+    if n_a < 2 or n_b < 2:
+        return math.nan
+    stats = _scipy_stats()
+    from scipy.optimize import brentq
+
+    df = n_a + n_b - 2
+    scale = math.sqrt(1.0 / n_a + 1.0 / n_b)
+    critical = float(stats.t.ppf(1.0 - alpha / 2.0, df))
+
+    def shortfall(effect: float) -> float:
+        ncp = effect / scale
+        reach = float(stats.nct.sf(critical, df, ncp) + stats.nct.cdf(-critical, df, ncp))
+        return reach - power
+
+    high = 1.0
+    while shortfall(high) < 0.0 and high < 1e3:
+        high *= 2.0
+    try:
+        return float(brentq(shortfall, 0.0, high, xtol=1e-10))
+    except ValueError:  # scipy's nct gives NaN far in its tails (tiny samples, tiny alpha)
+        return math.nan

@@ -86,22 +86,24 @@ def _rows(a: list[float], b: list[float]) -> list[dict[str, Any]]:
 
 
 @pytest.mark.parametrize(
-    ("a", "b", "better", "significant", "verdict"),
+    ("a", "b", "better", "margin", "verdict"),
     [
-        ([9, 10, 11], [1, 2, 3], "lower", True, "agrees"),
-        ([9, 10, 11], [1, 2, 3], "higher", True, "disagrees"),
-        ([1, 5, 9], [2, 4, 8], "lower", True, "same direction, n.s."),
-        ([1, 5, 9], [2, 4, 8], "lower", False, "agrees"),
-        ([1, 5, 9], [2, 6, 10], "lower", True, "opposite direction"),
-        ([1, 5, 9], [2, 4, 8], "same", False, "agrees"),
-        ([9, 10, 11], [1, 2, 3], "same", False, "disagrees"),
-        ([math.nan, math.nan], [1, 2], "lower", True, "no data"),
+        ([9, 10, 11], [1, 2, 3], "lower", None, "agrees"),
+        ([9, 10, 11], [1, 2, 3], "higher", None, "disagrees"),
+        ([1, 5, 9], [2, 4, 8], "lower", None, "inconclusive"),  # right way, not significant
+        ([1, 5, 9], [2, 6, 10], "lower", None, "inconclusive"),  # wrong way, not significant
+        ([1, 5, 9], [2, 4, 8], "same", 20.0, "agrees"),  # equivalence within 20 shown
+        ([1, 5, 9], [2, 4, 8], "same", 0.5, "inconclusive"),  # neither shown
+        ([9, 10, 11], [1, 2, 3], "same", 1.0, "disagrees"),
+        ([9, 10, 11], [1, 2, 3], "differs", None, "agrees"),
+        ([1, 5, 9], [2, 4, 8], "differs", None, "inconclusive"),
+        ([math.nan, math.nan], [1, 2], "lower", None, "no data"),
     ],
 )
 def test_judge_each_verdict(
-    a: list[float], b: list[float], better: Any, significant: bool, verdict: str
+    a: list[float], b: list[float], better: Any, margin: float | None, verdict: str
 ) -> None:
-    e = Expectation("m", "static", "dynamic", better, "", significant=significant)
+    e = Expectation("m", "static", "dynamic", better, "", margin=margin)
     assert judge(_rows(a, b), e, "policy")["verdict"] == verdict
 
 

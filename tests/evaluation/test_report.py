@@ -33,7 +33,17 @@ def test_judge_returns_the_numbers_of_both_sides() -> None:
     rows = _rows([9.0, 10.0, 11.0, None, ""], [1.0, 2.0, 3.0, math.nan])
     rows += [{"policy": "other", "m": 100.0}]
     out = judge(rows, _e(), "policy")
-    p = stats.ttest_ind([9, 10, 11], [1, 2, 3], equal_var=False).pvalue
+    test = stats.ttest_ind([1, 2, 3], [9, 10, 11], equal_var=False)
+    ci = test.confidence_interval(0.95)
+    assert out["effect"] == {
+        "estimate": -8.0,
+        "ci_low": pytest.approx(ci.low),
+        "ci_high": pytest.approx(ci.high),
+    }
+    # pooled s = 1, J = 1 - 3 / (4 * 6 - 9) = 0.8
+    assert out["hedges_g"]["estimate"] == pytest.approx(-8.0 * 0.8)
+    assert out["hedges_g"]["ci_low"] < -6.4 < out["hedges_g"]["ci_high"] < 0
+    del out["effect"], out["hedges_g"]
     assert out == {
         "metric": "m",
         "a": "static",
@@ -42,36 +52,39 @@ def test_judge_returns_the_numbers_of_both_sides() -> None:
         "mean_b": 2.0,
         "n_a": 3,
         "n_b": 3,
-        "p": pytest.approx(p),
+        "p": pytest.approx(test.pvalue),
+        "margin": None,
+        "equivalence_p": None,
         "verdict": "agrees",
     }
-    assert p < ALPHA
+    assert test.pvalue < ALPHA
 
 
 @pytest.mark.parametrize(
-    ("a", "b", "better", "significant", "verdict"),
+    ("a", "b", "better", "margin", "verdict"),
     [
-        # equal means: no direction to agree or disagree with, whatever the p-value
-        ([0, 0, 0], [0, 0, 0], "lower", True, "no difference"),  # p NaN
-        ([0, 0, 0], [0, 0, 0], "higher", False, "no difference"),
-        ([1, 2, 3], [3, 2, 1], "lower", True, "no difference"),  # p = 1
-        ([1, 2, 3], [3, 2, 1], "same", True, "agrees"),
-        ([1, 2, 3], [4, 5, 6], "higher", True, "agrees"),  # p = 0.021
-        ([1, 5, 9], [2, 6, 10], "higher", True, "same direction, n.s."),
-        ([1, 5, 9], [2, 6, 10], "higher", False, "agrees"),
-        ([4, 5, 6], [1, 2, 3], "higher", True, "disagrees"),
-        ([4, 5, 6], [1, 2, 3], "higher", False, "disagrees"),  # significant either way
-        ([2, 6, 10], [1, 5, 9], "higher", False, "opposite direction"),
-        ([1, 2, 3], [7], "lower", True, "opposite direction"),  # one value: p NaN
-        ([1, 2, 3], [0], "lower", True, "same direction, n.s."),
-        ([1, 2, 3], [0], "lower", False, "agrees"),
-        ([1, 2, 3], [None, ""], "lower", True, "no data"),  # b side empty
-        ([], [1, 2], "lower", True, "no data"),  # a side has no row
-        ([], [], "same", False, "no data"),
+        # equal means: nothing significant either way
+        ([0, 0, 0], [0, 0, 0], "lower", None, "inconclusive"),  # p NaN
+        ([0, 0, 0], [0, 0, 0], "same", 0.5, "agrees"),  # constant and equal: equivalent
+        ([1, 2, 3], [3, 2, 1], "lower", None, "inconclusive"),  # p = 1
+        ([1, 2, 3], [3, 2, 1], "same", 0.5, "inconclusive"),  # too few trials for equivalence
+        ([1, 2, 3], [3, 2, 1], "same", 10.0, "agrees"),
+        ([1, 2, 3], [4, 5, 6], "higher", None, "agrees"),  # p = 0.021
+        ([1, 5, 9], [2, 6, 10], "higher", None, "inconclusive"),
+        ([4, 5, 6], [1, 2, 3], "higher", None, "disagrees"),
+        ([4, 5, 6], [1, 2, 3], "same", 1.0, "disagrees"),
+        ([4, 5, 6], [1, 2, 3], "differs", None, "agrees"),
+        ([2, 6, 10], [1, 5, 9], "higher", None, "inconclusive"),
+        ([1, 2, 3], [7], "lower", None, "inconclusive"),  # one value: p NaN
+        ([1, 2, 3], [None, ""], "lower", None, "no data"),  # b side empty
+        ([], [1, 2], "lower", None, "no data"),  # a side has no row
+        ([], [], "same", 1.0, "no data"),
     ],
 )
-def test_judge_verdicts(a: list[Any], b: list[Any], better: Any, significant: bool, verdict: str):
-    assert judge(_rows(a, b), _e(better, significant), "policy")["verdict"] == verdict
+def test_judge_verdicts(
+    a: list[Any], b: list[Any], better: Any, margin: float | None, verdict: str
+) -> None:
+    assert judge(_rows(a, b), _e(better, margin=margin), "policy")["verdict"] == verdict
 
 
 def test_judge_significance_is_p_below_alpha() -> None:
@@ -82,9 +95,45 @@ def test_judge_significance_is_p_below_alpha() -> None:
     p_high = stats.ttest_ind(*high, equal_var=False).pvalue
     assert p_low < ALPHA < p_high < 0.06
     assert judge(_rows(*low), _e("higher"), "policy")["verdict"] == "agrees"
-    assert judge(_rows(*high), _e("higher"), "policy")["verdict"] == "same direction, n.s."
-    assert judge(_rows(*low), _e("same"), "policy")["verdict"] == "disagrees"
-    assert judge(_rows(*high), _e("same"), "policy")["verdict"] == "agrees"
+    assert judge(_rows(*high), _e("higher"), "policy")["verdict"] == "inconclusive"
+    assert judge(_rows(*low), _e("same", margin=0.5), "policy")["verdict"] == "disagrees"
+    assert judge(_rows(*high), _e("same", margin=0.5), "policy")["verdict"] == "inconclusive"
+
+
+def test_verdicts_adjust_over_the_table_with_holm() -> None:
+    # three findings at raw p = 0.021 each: Holm multiplies the smallest by 3
+    rows = _rows([1, 2, 3], [4, 5, 6], course="a") + _rows([1, 2, 3], [4, 5, 6], course="b")
+    rows += _rows([1, 2, 3], [4, 5, 6], course="c")
+    spec = _spec(*(_e("higher", where=(("course", c),)) for c in "abc"))
+    found = verdicts(rows, spec)
+    p = stats.ttest_ind([1, 2, 3], [4, 5, 6], equal_var=False).pvalue
+    assert [v["p"] for v in found] == pytest.approx([p] * 3)
+    assert [v["p_holm"] for v in found] == pytest.approx([3 * p] * 3)
+    assert [v["verdict"] for v in found] == ["inconclusive"] * 3  # alone, each would agree
+    assert judge(rows[:6], spec.expectations[0], "policy")["verdict"] == "agrees"
+
+
+def test_equivalence_is_adjusted_over_the_equivalence_tests_only() -> None:
+    rows = _rows([1.0, 1.1, 0.9, 1.0], [1.0, 1.05, 0.95, 1.0], course="a")
+    rows += _rows([9, 10, 11], [1, 2, 3], course="b")
+    same = _e("same", margin=0.5, where=(("course", "a"),))
+    lower = _e("lower", where=(("course", "b"),))
+    found = verdicts(rows, _spec(same, lower))
+    assert found[0]["equivalence_p_holm"] == pytest.approx(found[0]["equivalence_p"])
+    assert found[1]["equivalence_p"] is None and found[1]["equivalence_p_holm"] is None
+    assert [v["verdict"] for v in found] == ["agrees", "agrees"]
+
+
+def test_a_same_finding_needs_a_margin() -> None:
+    from formation_env.errors import ScenarioError
+
+    for margin in (None, 0.0, -1.0, math.inf):
+        with pytest.raises(ScenarioError) as err:
+            _e("same", margin=margin)
+        assert err.value.field == "margin"
+    with pytest.raises(ScenarioError) as err:
+        _e("bigger")
+    assert err.value.field == "better"
 
 
 def _spec(*expectations: Expectation, strata: tuple[str, ...] = ()) -> Experiment:
@@ -115,8 +164,9 @@ def test_a_finding_is_judged_on_its_where_rows_only() -> None:
     assert [(v["n_a"], v["n_b"]) for v in found] == [(3, 3), (3, 3)]
     assert [(v["mean_a"], v["mean_b"]) for v in found] == [(6.0, 13.0), (600.0, 11.0)]
     assert [v["verdict"] for v in found] == ["agrees", "agrees"]
-    # judged on every row, the triangle finding would flip
-    assert judge(rows, triangle, "policy")["verdict"] == "opposite direction"
+    # judged on every row, the triangle finding would point the other way
+    everything = judge(rows, triangle, "policy")
+    assert everything["mean_b"] < everything["mean_a"] and everything["verdict"] != "agrees"
 
 
 def test_where_on_two_columns_and_values_that_match_none() -> None:
@@ -175,15 +225,22 @@ def fixed_report(tmp_path_factory: pytest.TempPathFactory) -> tuple[list[dict[st
 def test_real_fixed_triangle_findings(fixed_report: tuple[list[dict[str, Any]], str]) -> None:
     found, report = fixed_report
     triangle = [v for v in found if v["where"] == {"formation": "triangle"}]
+    # 5.9 vs 13.2 mm on the triangle alone: p = 0.019, but Holm over the table's 4 tests
+    # (the loss counts are 0 vs 0, no test) makes it 0.075: two trials cannot show it
     assert [(v["metric"], v["verdict"]) for v in triangle] == [
-        ("shayke_position_error_mm", "agrees"),  # 5.9 vs 13.2 mm on the triangle alone
-        ("shayke_little_losses", "no difference"),  # 0 vs 0: Shayke never loses Gavri or Poli
-        ("shayke_big_losses", "no difference"),
+        ("shayke_position_error_mm", "inconclusive"),
+        ("shayke_little_losses", "inconclusive"),  # 0 vs 0: Shayke never loses Gavri or Poli
+        ("shayke_big_losses", "inconclusive"),
     ]
+    first = triangle[0]
+    assert first["p"] < 0.05 < first["p_holm"] == pytest.approx(4 * first["p"])
+    assert first["effect"]["estimate"] == pytest.approx(first["mean_b"] - first["mean_a"])
     assert all(v["stratum"] == {} for v in found)  # the where fixes the only stratum
     assert all((v["n_a"], v["n_b"]) == (2, 2) for v in found)  # 2 trials per side, one formation
     lines = [line for line in report.splitlines() if "formation = triangle (total)" in line]
     assert len(lines) == 3
-    assert "**agrees**" in lines[0] and "shayke_position_error_mm" in lines[0]
-    assert all("| 0 | 0 | - | **no difference** |" in line for line in lines[1:])
-    assert "no difference 2" in report
+    assert "**inconclusive**" in lines[0] and "shayke_position_error_mm" in lines[0]
+    assert all(
+        "| 0 | 0 | 0 [0, 0] | - | - | - | - | **inconclusive** |" in line for line in lines[1:]
+    )
+    assert "inconclusive 6" in report and "Power: with 2 and 2 trials" in report

@@ -96,11 +96,17 @@ def _verdict(where: dict[str, Any], stratum: dict[str, Any], better: str) -> dic
         "b": "dynamic",
         "mean_a": 2.0,
         "mean_b": 1.5,
+        "effect": {"estimate": -0.5, "ci_low": -1.25, "ci_high": 0.25},
+        "hedges_g": {"estimate": -0.8, "ci_low": None, "ci_high": None},
         "p": 0.25,
+        "p_holm": 0.5,
+        "margin": 1.0 if better == "same" else None,
+        "equivalence_p_holm": 0.04 if better == "same" else None,
         "verdict": "agrees",
         "where": where,
         "stratum": stratum,
         "better": better,
+        "significant": better != "same",
         "thesis": "Fig. 5.9",
     }
 
@@ -110,18 +116,21 @@ def test_verdict_table_names_where_each_line_holds() -> None:
         _verdict({}, {}, "lower"),
         _verdict({"formation": "triangle"}, {}, "higher"),
         _verdict({}, {"big_loss": 4}, "same"),
-        _verdict({"course": "turns"}, {"big_loss": 4, "seed": 1}, "lower"),
+        _verdict({"course": "turns"}, {"big_loss": 4, "seed": 1}, "differs"),
         _verdict({"course": "turns", "big_loss": 4}, {}, "higher"),
     ]
+    found[1]["significant"] = False
+    numbers = "| 2 | 1.5 | -0.5 [-1.25, 0.25] | -0.8 | 0.25 | 0.5 |"
     assert verdict_table(found).splitlines() == [
-        "| metric | where | thesis | mean a | mean b | p (Welch) | verdict | source |",
-        "|---|---|---|---|---|---|---|---|",
-        "| m | all | dynamic < static | 2 | 1.5 | 0.25 | **agrees** | Fig. 5.9 |",
-        "| m | formation = triangle (total) | dynamic > static | 2 | 1.5 | 0.25 "
+        "| metric | where | thesis | mean a | mean b | b - a [95% CI] | Hedges' g [95% CI] "
+        "| p (Welch) | p (Holm) | equivalence p (Holm) | verdict | source |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        f"| m | all | dynamic < static * {numbers} - | **agrees** | Fig. 5.9 |",
+        f"| m | formation = triangle (total) | dynamic > static {numbers} - "
         "| **agrees** | Fig. 5.9 |",
-        "| m | big_loss = 4 | dynamic ≈ static | 2 | 1.5 | 0.25 | **agrees** | Fig. 5.9 |",
-        "| m | course = turns, big_loss = 4, seed = 1 | dynamic < static | 2 | 1.5 | 0.25 "
+        f"| m | big_loss = 4 | dynamic ≈ static (±1) {numbers} 0.04 | **agrees** | Fig. 5.9 |",
+        f"| m | course = turns, big_loss = 4, seed = 1 | dynamic ≠ static * {numbers} - "
         "| **agrees** | Fig. 5.9 |",
-        "| m | course = turns, big_loss = 4 (total) | dynamic > static | 2 | 1.5 | 0.25 "
+        f"| m | course = turns, big_loss = 4 (total) | dynamic > static * {numbers} - "
         "| **agrees** | Fig. 5.9 |",
     ]
