@@ -108,8 +108,10 @@ def sense_all(
         visibility: ``(N,)`` marker visibility as a target.
         segments: ``(S, 2, 2)`` obstacle segments, m.
         model: ``knee, falloff, base_probability, miss_correlation,
-            distance_noise, bearing_noise, bursts`` (the last 1.0: keep the
-            miss-burst chain in ``detectors``, 0.0: independent draws).
+            distance_noise, bearing_noise, bursts, edge_width, pan_limit,
+            pan_factor`` (``bursts`` 1.0: keep the miss-burst chain in
+            ``detectors``, 0.0: independent draws; the rest as
+            :class:`~formation_env.world.config.DetectionModel`).
         detectors: ``(B, N, N)`` whether observer ``i``'s detector fired at
             the last frame for target ``j`` (the burst chain's state; read
             and updated when ``bursts`` is set, else ignored). A robot without
@@ -124,6 +126,7 @@ def sense_all(
     """
     knee, falloff, base, rho = model[0], model[1], model[2], model[3]
     distance_noise, bearing_noise, bursts = model[4], model[5], model[6] > 0.5
+    edge_width, pan_limit, pan_factor = model[7], model[8], model[9]
     teams, n = targets.shape
     for b in range(teams):
         if not rows[b]:
@@ -142,6 +145,11 @@ def sense_all(
             clear = has and not _hidden(pos, b, i, u, radii, segments, vx, vy)
             visible = in_range and in_view and clear and working[b, i]
             chance = (base * visibility[u]) * math.exp(max(d - knee, 0.0) * (-1.0 / falloff))
+            if edge_width > 0.0:
+                gap = min(axis - fov_min[b, i], fov_max[b, i] - axis)
+                chance *= min(1.0, max(0.0, gap) / edge_width)
+            if abs(pan[b, i]) > pan_limit:
+                chance *= pan_factor
             values[b, i, 0] = chance if visible else 0.0
             if rho > 0.0 and bursts:
                 fired = detectors[b, i, u if has else i]

@@ -93,7 +93,11 @@ class DetectionModel:
     detection grew unreliable with distance, and differed by marker colour):
     the probability of a detection is ``base_probability`` up to ``knee``
     metres and falls as ``exp(-(d - knee) / falloff)`` past it, times the
-    target's marker visibility.
+    target's marker visibility, times two factors of where the target lies in
+    the image (both 1 by default): towards the edges of the field of view it
+    falls linearly to 0 over the last ``edge_width`` radians (a marker blob
+    partly out of the image), and with the pan further than ``pan_limit``
+    from straight ahead it is multiplied by ``pan_factor``.
 
     Attributes:
         base_probability: Detection probability at short range, in [0, 1].
@@ -105,6 +109,13 @@ class DetectionModel:
         distance_noise: Standard deviation of the measured distance, as a
             fraction of the true distance.
         bearing_noise: Standard deviation of the measured bearing, radians.
+        edge_width: Width in radians of the band inside each edge of the field
+            of view over which detection falls linearly to 0 at the edge
+            (0: none).
+        pan_limit: Pan angle from straight ahead, radians, beyond which
+            detection is multiplied by ``pan_factor``.
+        pan_factor: Factor of detections with the pan beyond ``pan_limit``,
+            in [0, 1].
         miss_correlation: How much a miss makes the next frame's miss likelier,
             in [0, 1). 0 draws every frame independently; above 0 the blob
             detector of each (observer, target) pair is a two-state Markov
@@ -125,8 +136,14 @@ class DetectionModel:
     distance_noise: float = 0.03
     bearing_noise: float = math.radians(1.5)
     miss_correlation: float = 0.0
+    edge_width: float = 0.0
+    pan_limit: float = math.pi
+    pan_factor: float = 1.0
 
     def __post_init__(self) -> None:
+        _finite("detection", "edge_width", self.edge_width, low=0.0)
+        _finite("detection", "pan_limit", self.pan_limit, low=0.0)
+        _finite("detection", "pan_factor", self.pan_factor, low=0.0, high=1.0)
         _finite("detection", "miss_correlation", self.miss_correlation, low=0.0)
         if self.miss_correlation >= 1.0:
             raise ScenarioError(
@@ -142,10 +159,25 @@ class DetectionModel:
             _finite("detection", f"marker_visibility[{name!r}]", value, low=0.0, high=1.0)
         object.__setattr__(self, "marker_visibility", FrozenMapping(dict(self.marker_visibility)))
 
-    def probability(self, distance: float, visibility: float = 1.0) -> float:
-        """Detection probability at ``distance`` metres for a marker of ``visibility``."""
+    def probability(
+        self,
+        distance: float,
+        visibility: float = 1.0,
+        edge_gap: float = math.inf,
+        pan: float = 0.0,
+    ) -> float:
+        """Detection probability at ``distance`` metres for a marker of ``visibility``.
+
+        ``edge_gap`` is the target's angle inside the nearer edge of the
+        field of view and ``pan`` the sensor's pan, radians.
+        """
         fade = math.exp(-max(0.0, distance - self.knee) / self.falloff)
-        return self.base_probability * fade * visibility
+        chance = self.base_probability * fade * visibility
+        if self.edge_width > 0.0:
+            chance *= min(1.0, max(0.0, edge_gap) / self.edge_width)
+        if abs(pan) > self.pan_limit:
+            chance *= self.pan_factor
+        return chance
 
 
 @dataclass(frozen=True)

@@ -140,7 +140,7 @@ def sense(
     Bearing from the heading is ``wrap(atan2(dy, dx) - heading)``; the target
     is in view when ``wrap(bearing - pan)`` lies in ``[fov_min, fov_max]`` and
     in range when ``range_min <= d <= range_max``. A visible target is detected
-    with probability ``model.probability(d, visibility[target])`` (with a
+    with probability ``model.probability(d, visibility[target], edge gap, pan)`` (with a
     ``model.miss_correlation`` rho above 0 and the detector state of the last
     frame in ``previous``: ``p (1 - rho) + rho`` after a detection and
     ``p (1 - rho)`` after a miss, which keeps ``p`` on average); a
@@ -296,6 +296,9 @@ def detection_parameters(model: DetectionModel, bursts: bool) -> FloatArray:
             model.distance_noise,
             model.bearing_noise,
             1.0 if bursts else 0.0,
+            model.edge_width,
+            model.pan_limit,
+            model.pan_factor,
         ]
     )
 
