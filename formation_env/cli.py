@@ -215,6 +215,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         out=args.out,
         progress=not args.no_progress,
         figures=not args.no_figures,
+        sweep=args.sweep,
     )
     for name, report in reports.items():
         print(f"{name}: wrote {report.parent}/ (report: {report})")
@@ -375,6 +376,11 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--out", default="results", help="output directory (default: results)")
     evaluate.add_argument("--no-progress", action="store_true", help="no progress bar")
     evaluate.add_argument("--no-figures", action="store_true", help="no PNG figures")
+    evaluate.add_argument(
+        "--sweep",
+        help="noise: run every trial under each model of the pre-registered noise family and "
+        "give each verdict its robustness",
+    )
     evaluate.set_defaults(func=_evaluate)
 
     train = sub.add_parser("train", help="train a learned target-reassignment policy")

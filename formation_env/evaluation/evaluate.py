@@ -36,9 +36,11 @@ from formation_env.evaluation.report import means_table, p_table, verdict_table,
 from formation_env.evaluation.spec import Experiment
 from formation_env.evaluation.stats import detectable_effect
 from formation_env.evaluation.summary import summarise, write_csv
+from formation_env.evaluation.sweep import SWEEPS, add_robustness, describe_models, swept_trials
 from formation_env.evaluation.trials import PER_ROBOT_KEYS, check_backend, run_trials
 from formation_env.files import replace_directory
 from formation_env.jsonable import json_ready
+from formation_env.world.noise import NOISE_FAMILY
 
 __all__ = ["evaluate", "experiment_names", "run_experiment"]
 
@@ -80,8 +82,16 @@ def evaluate(
     out: str | Path = "results",
     progress: bool = True,
     figures: bool = True,
+    sweep: str | None = None,
 ) -> dict[str, Path]:
     """Run experiments and write each one's results to ``out/<name>/``.
+
+    With ``sweep="noise"`` every trial runs once under each model of the
+    pre-registered family (:data:`~formation_env.world.noise.NOISE_FAMILY`):
+    ``trials.csv`` holds every row (column ``noise``), the tables and verdicts
+    are those of the default model, and each verdict gains ``robustness``
+    (the share of the models under which it agrees) and ``by_noise`` (its
+    verdict, effect and adjusted p under each model).
 
     Args:
         experiments: ``"all"``, a name of :data:`~.experiments.EXPERIMENTS`,
@@ -94,6 +104,7 @@ def evaluate(
         out: Results directory (created if missing).
         progress: Show a progress bar over trials.
         figures: Draw the PNG figures (needs matplotlib, the ``viz`` extra).
+        sweep: ``None``, or ``"noise"``: run under every model of the family.
 
     Returns:
         Per experiment, the path of its ``report.md``.
@@ -105,7 +116,10 @@ def evaluate(
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ScenarioError("trials", f"expected a whole number >= 1, got {trials!r}")
     check_backend(workers, backend)
-    plans = {name: EXPERIMENTS[name].trials(trials, seed) for name in names}
+    if sweep not in SWEEPS:
+        raise ScenarioError("sweep", f"expected one of {[s for s in SWEEPS if s]}, got {sweep!r}")
+    models = NOISE_FAMILY if sweep == "noise" else ()
+    plans = {name: swept_trials(EXPERIMENTS[name].trials(trials, seed), models) for name in names}
     root = Path(out)
     if root.exists() and not root.is_dir():
         raise ScenarioError("out", f"{root} exists and is not a directory")
@@ -125,6 +139,7 @@ def evaluate(
             elapsed=elapsed,
             workers=workers,
             backend=backend,
+            noise_models=models,
         )
     return reports
 
@@ -148,30 +163,47 @@ def run_experiment(
     elapsed: float = math.nan,
     workers: int = 1,
     backend: str = "local",
+    noise_models: Sequence[str] = (),
 ) -> Path:
     """Summarise, judge, draw and report ``rows`` of ``spec`` into ``out/<name>/``.
+
+    With ``noise_models`` (a sweep), ``rows`` hold every model's rows: the
+    tables and verdicts are the first model's, and every verdict gains
+    ``robustness`` and ``by_noise`` (see :func:`evaluate`).
 
     Returns:
         The path of ``report.md``.
     """
+    every = rows
+    if noise_models:
+        rows = [r for r in every if r.get("noise") == noise_models[0]]
     metrics = _metrics(rows)
     summary = summarise(rows, by=spec.by, compare=spec.compare, metrics=metrics)
-    found = json_ready(verdicts(rows, spec))
+    found = verdicts(rows, spec)
+    if noise_models:
+        add_robustness(found, every, spec, noise_models)
+    found = json_ready(found)
     final = out / spec.name
     work = Path(tempfile.mkdtemp(prefix=f".{spec.name}.", suffix=".partial", dir=out))
     try:
-        write_csv(rows, work / "trials.csv")
+        write_csv(every, work / "trials.csv")
         document = {
             "experiment": spec.name,
             "trials_per_condition": trials,
             "seed": seed,
             **summary,
+            **({"noise_models": describe_models(noise_models)} if noise_models else {}),
             "verdicts": found,
         }
         (work / "summary.json").write_text(json.dumps(document, indent=1) + "\n")
         drawn: list[tuple[str, str]] = []
         if figures:
             drawn = _draw(spec, rows, summary, work / "figures")
+            if noise_models and found:
+                from formation_env.evaluation.figures import sensitivity_chart
+
+                path = sensitivity_chart(found, noise_models, work / "figures" / "sensitivity.png")
+                drawn.append(("Sensitivity to the noise model", f"figures/{path.name}"))
         graphs = ""
         if spec.graphs:
             graphs = _graphs(spec, work / "graphs", figures)

@@ -145,6 +145,9 @@ def bar_chart(
     if x is None:
         x = next((c for c in summary["by"] if c != hue), None)
     categories, hues, means, lows, highs = _bar_data(summary, metric, x, hue, filter)
+    floor, ceiling = metric_range(metric)
+    lows = [[None if v is None else max(floor, v) for v in row] for row in lows]
+    highs = [[None if v is None else min(ceiling, v) for v in row] for row in highs]
     fig = _figure(figsize=(min(14.0, max(4.8, 0.6 * len(categories) * len(hues) + 2.5)), 4.2))
     fig.set_layout_engine("constrained")
     ax = fig.add_subplot()
@@ -174,9 +177,33 @@ def bar_chart(
     ax.set_xlabel(x or "")
     ax.set_ylabel(ylabel or metric)
     ax.legend(title=hue, fontsize=8)
-    if title:
-        ax.set_title(title)
+    counts = sorted(
+        {
+            int(g["metrics"][metric]["n"])
+            for g in summary["groups"]
+            if metric in g["metrics"] and all(g["key"][c] == v for c, v in (filter or {}).items())
+        }
+    )
+    n = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
+    caption = f"bars: means; whiskers: 95% t intervals (clipped to the metric's range); n = {n}"
+    ax.set_title(f"{title}\n{caption}" if title else caption, fontsize=9)
     return save_figure(fig, path)
+
+
+def metric_range(metric: str) -> tuple[float, float]:
+    """The values ``metric`` can take (intervals are clipped to it when drawn).
+
+    [0, 100] for percentages, [0, inf) for times,
+    errors and counts, anything for offsets.
+
+    >>> metric_range("connected_pct"), metric_range("leader_offset_x_mm")
+    ((0.0, 100.0), (-inf, inf))
+    """
+    if metric.endswith("_pct"):
+        return 0.0, 100.0
+    if "offset" in metric:
+        return -math.inf, math.inf
+    return 0.0, math.inf
 
 
 def _number(value: Any) -> float:
@@ -301,4 +328,59 @@ def formation_chart(
             ax.set_title(f"{panels} = {value}")
     if title:
         fig.suptitle(title)
+    return save_figure(fig, path)
+
+
+_VERDICT_COLOURS = {"agrees": "C2", "disagrees": "C3", "inconclusive": "C7", "no data": "C7"}
+
+
+def sensitivity_chart(
+    found: Sequence[Mapping[str, Any]], models: Sequence[str], path: str | os.PathLike[str]
+) -> Path:
+    """Each finding's Hedges' g under every noise model of a sweep, with its 95% interval.
+
+    One row per verdict entry (``found`` after a sweep: each has ``by_noise``),
+    one marker per model (marker shape), coloured by that model's verdict
+    (green agrees, red disagrees, grey inconclusive). A finding that holds
+    whatever the model shows one colour along its row; a row that changes
+    colour depends on the model.
+
+    Returns:
+        ``path`` as a :class:`~pathlib.Path`.
+
+    Raises:
+        ScenarioError: An entry has no ``by_noise``, or matplotlib is missing.
+    """
+    if any("by_noise" not in v for v in found):
+        raise ScenarioError("found", "needs the verdicts of a noise sweep (by_noise)")
+    markers = "osD^vP*X"
+    fig = _figure(figsize=(9.0, 1.2 + 0.32 * len(found)))
+    fig.set_layout_engine("constrained")
+    ax = fig.add_subplot()
+    labels = []
+    for row, v in enumerate(found):
+        place = {**v["where"], **v["stratum"]}
+        where = ", ".join(f"{k}={x}" for k, x in place.items()) or "all"
+        labels.append(f"{v['metric']} ({where})")
+        for k, model in enumerate(models):
+            entry = v["by_noise"][model]
+            g = entry["hedges_g"] or {}
+            mean, low, high = (_number(g.get(key)) for key in ("estimate", "ci_low", "ci_high"))
+            if math.isnan(mean):
+                continue
+            y = row + (k - (len(models) - 1) / 2) * 0.12
+            colour = _VERDICT_COLOURS[entry["verdict"]]
+            if not (math.isnan(low) or math.isnan(high)):
+                ax.plot([low, high], [y, y], color=colour, lw=1)
+            ax.plot([mean], [y], markers[k % len(markers)], color=colour, ms=4)
+    for k, model in enumerate(models):  # legend entries in black: the colour is the verdict's
+        ax.plot([], [], markers[k % len(markers)], color="black", ms=4, label=model)
+    ax.axvline(0.0, color="black", lw=0.6)
+    ax.set_yticks(range(len(found)), labels, fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlabel(
+        "Hedges' g of b against a, 95% interval (green agrees, red disagrees, grey neither)"
+    )
+    ax.legend(title="noise model (marker)", fontsize=7, loc="lower right")
+    ax.set_title("Sensitivity of each finding to the noise model")
     return save_figure(fig, path)

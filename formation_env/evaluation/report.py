@@ -139,9 +139,10 @@ def verdicts(rows: Sequence[Row], experiment: Experiment) -> list[dict[str, Any]
 
     The strata are the experiment's ``strata`` columns that an expectation's
     ``where`` does not fix (none when its ``split`` is off); ``stratum`` is
-    ``{}`` for the total over them. ``p_holm`` adjusts ``p`` over every entry
-    returned; ``equivalence_p_holm`` adjusts ``equivalence_p`` over the
-    entries that have one; the verdicts use the adjusted values.
+    ``{}`` for the total over them (``pooled`` is then true). ``p_holm``
+    adjusts ``p`` over every entry returned; ``equivalence_p_holm`` adjusts
+    ``equivalence_p`` over the entries that have one; the verdicts use the
+    adjusted values.
     """
     out = []
     for e in experiment.expectations:
@@ -162,6 +163,7 @@ def verdicts(rows: Sequence[Row], experiment: Experiment) -> list[dict[str, Any]
                     **result,
                     "where": dict(e.where),
                     "stratum": stratum,
+                    "pooled": bool(strata) and not stratum,
                     "better": e.better,
                     "significant": e.significant,
                     "thesis": e.thesis,
@@ -251,19 +253,22 @@ def _ci(interval: Mapping[str, Any]) -> str:
 def verdict_table(found: Sequence[Mapping[str, Any]]) -> str:
     """The verdicts as a Markdown table, one line per expectation and stratum.
 
-    Columns: where it holds, the thesis's claim (``≈`` with the margin for
-    "no difference", ``≠`` for a difference of unknown direction, ``*`` where
-    the thesis found it significant), both means, ``b - a`` and Hedges' g with
-    95% intervals, Welch p and its Holm adjustment, the equivalence test's
-    Holm-adjusted p, the verdict and the thesis's source.
+    Columns: where it holds ("(total)": pooled over the strata), the thesis's
+    claim (``≈`` with the margin for "no difference", ``≠`` for a difference
+    of unknown direction, ``*`` where the thesis found it significant), both
+    means, ``b - a`` and Hedges' g with 95% intervals, Welch p and its Holm
+    adjustment, the equivalence test's Holm-adjusted p, the verdict and the
+    thesis's source; after a noise sweep also the robustness (the share of
+    noise models under which the finding agrees, then each model's verdict:
+    A agrees, D disagrees, I inconclusive).
     """
+    swept = any("robustness" in v for v in found)
     rows = []
     for v in found:
         place = {**v["where"], **v["stratum"]}
-        where = ", ".join(f"{k} = {x}" for k, x in place.items()) if v["stratum"] else None
-        where = where or ", ".join(f"{k} = {x}" for k, x in v["where"].items()) or "all"
-        if not v["stratum"]:
-            where += " (total)" if where != "all" else ""
+        where = ", ".join(f"{k} = {x}" for k, x in place.items()) or "all"
+        if v.get("pooled"):
+            where += " (total)"
         expected = {"lower": "<", "higher": ">", "same": "≈", "differs": "≠"}[v["better"]]
         claim = f"{v['b']} {expected} {v['a']}"
         if v["better"] == "same" and v.get("margin") is not None:
@@ -283,6 +288,7 @@ def verdict_table(found: Sequence[Mapping[str, Any]]) -> str:
                 v.get("p_holm"),
                 v.get("equivalence_p_holm"),
                 f"**{v['verdict']}**",
+                *([_robustness(v)] if swept else []),
                 v["thesis"],
             ]
         )
@@ -298,6 +304,16 @@ def verdict_table(found: Sequence[Mapping[str, Any]]) -> str:
         "p (Holm)",
         "equivalence p (Holm)",
         "verdict",
+        *(["robustness (per noise model)"] if swept else []),
         "source",
     ]
     return markdown_table(header, rows)
+
+
+_LETTER = {"agrees": "A", "disagrees": "D", "inconclusive": "I", "no data": "-"}
+
+
+def _robustness(v: Mapping[str, Any]) -> str:
+    """``60% (A A I A D)``: the share of noise models that agree, and each one's verdict."""
+    letters = " ".join(_LETTER[m["verdict"]] for m in v["by_noise"].values())
+    return f"{v['robustness']:.0%} ({letters})"

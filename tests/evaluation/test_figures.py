@@ -153,6 +153,23 @@ def _error_bars(ax: Any) -> list[list[tuple[float, float, float]]]:
     ]
 
 
+CAPTION = "bars: means; whiskers: 95% t intervals (clipped to the metric's range); n = "
+
+
+def test_percent_intervals_stop_at_100(tmp_path: Path, drawn: list[Any]) -> None:
+    pytest.importorskip("matplotlib")
+    values = {"static": (60.0, 90.0, 100.0), "dynamic": (99.0, 100.0, 100.0)}
+    rows = [{"policy": p, "connected_pct": v} for p, vs in values.items() for v in vs]
+    summary = summarise(rows, by=("policy",), metrics=("connected_pct",))
+    assert summary["groups"][0]["metrics"]["connected_pct"]["ci_high"] > 100  # unclipped
+    bar_chart(summary, "connected_pct", tmp_path / "c.png")
+    (fig,) = drawn
+    bounds = [b for series in _error_bars(fig.axes[0]) for b in series]
+    assert len(bounds) == 2
+    assert all(low >= 0.0 and high <= 100.0 for _, low, high in bounds)
+    assert max(high for _, _, high in bounds) == 100.0
+
+
 def test_bar_chart_draws_the_group_means(tmp_path: Path, drawn: list[Any]) -> None:
     pytest.importorskip("matplotlib")
     summary = _summary()
@@ -168,7 +185,7 @@ def test_bar_chart_draws_the_group_means(tmp_path: Path, drawn: list[Any]) -> No
     assert (ax.get_xlabel(), ax.get_ylabel(), ax.get_title()) == (
         "big_loss",
         "switches",
-        "Switches",
+        "Switches\n" + CAPTION + "3",
     )
     assert _bars(ax) == [
         [(-0.2, 2.0, "#1f77b4"), (0.8, 4.0, "#1f77b4")],  # static: 1-2-3 and 2-4-6
@@ -178,7 +195,8 @@ def test_bar_chart_draws_the_group_means(tmp_path: Path, drawn: list[Any]) -> No
     legend = ax.get_legend()
     assert legend.get_title().get_text() == "policy"
     assert [t.get_text() for t in legend.get_texts()] == ["static", "dynamic"]
-    # error bars at the 95% Student intervals: mean +- t(0.975, 2) * s / sqrt(3)
+    # error bars at the 95% Student intervals: mean +- t(0.975, 2) * s / sqrt(3),
+    # clipped at 0 (a count is never negative: static's 1-2-3 interval starts at -0.48)
     half = 4.302652729911275 / math.sqrt(3)
     expected = [[(-0.2, 2.0, 1.0), (0.8, 4.0, 2.0)], [(0.2, 5.0, 1.0), (1.2, 8.0, 1.0)]]
     found = _error_bars(ax)
@@ -186,7 +204,7 @@ def test_bar_chart_draws_the_group_means(tmp_path: Path, drawn: list[Any]) -> No
     for series, want in zip(found, expected, strict=True):
         assert [x for x, _, _ in series] == [x for x, _, _ in want]
         for (_, low, high), (_, mean, s) in zip(series, want, strict=True):
-            assert (low, high) == pytest.approx((mean - half * s, mean + half * s))
+            assert (low, high) == pytest.approx((max(0.0, mean - half * s), mean + half * s))
     assert tuple(fig.get_size_inches()) == pytest.approx((4.9, 4.2))
 
 
@@ -202,7 +220,8 @@ def test_bar_chart_hand_summary_with_filter(tmp_path: Path, drawn: list[Any]) ->
     full, turns = drawn
     (ax,) = full.axes
     assert [t.get_text() for t in ax.get_xticklabels()] == ["turns", "straight"]
-    assert (ax.get_xlabel(), ax.get_ylabel(), ax.get_title()) == ("course", "switches (count)", "")
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("course", "switches (count)")
+    assert ax.get_title() == CAPTION + "3"
     w = 0.8 / 3
     # no bar for the missing mean (dynamic, straight) nor the missing group (fixed, turns)
     assert _bars(ax) == [

@@ -237,7 +237,7 @@ def test_real_fixed_triangle_findings(fixed_report: tuple[list[dict[str, Any]], 
     assert first["effect"]["estimate"] == pytest.approx(first["mean_b"] - first["mean_a"])
     assert all(v["stratum"] == {} for v in found)  # the where fixes the only stratum
     assert all((v["n_a"], v["n_b"]) == (2, 2) for v in found)  # 2 trials per side, one formation
-    lines = [line for line in report.splitlines() if "formation = triangle (total)" in line]
+    lines = [line for line in report.splitlines() if "| formation = triangle | Poli >" in line]
     assert len(lines) == 3
     assert "**inconclusive**" in lines[0] and "shayke_position_error_mm" in lines[0]
     assert all(

@@ -89,8 +89,11 @@ def test_p_table() -> None:
     ]
 
 
-def _verdict(where: dict[str, Any], stratum: dict[str, Any], better: str) -> dict[str, Any]:
+def _verdict(
+    where: dict[str, Any], stratum: dict[str, Any], better: str, pooled: bool = False
+) -> dict[str, Any]:
     return {
+        "pooled": pooled,
         "metric": "m",
         "a": "static",
         "b": "dynamic",
@@ -117,7 +120,7 @@ def test_verdict_table_names_where_each_line_holds() -> None:
         _verdict({"formation": "triangle"}, {}, "higher"),
         _verdict({}, {"big_loss": 4}, "same"),
         _verdict({"course": "turns"}, {"big_loss": 4, "seed": 1}, "differs"),
-        _verdict({"course": "turns", "big_loss": 4}, {}, "higher"),
+        _verdict({"course": "turns", "big_loss": 4}, {}, "higher", pooled=True),
     ]
     found[1]["significant"] = False
     numbers = "| 2 | 1.5 | -0.5 [-1.25, 0.25] | -0.8 | 0.25 | 0.5 |"
@@ -126,8 +129,7 @@ def test_verdict_table_names_where_each_line_holds() -> None:
         "| p (Welch) | p (Holm) | equivalence p (Holm) | verdict | source |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
         f"| m | all | dynamic < static * {numbers} - | **agrees** | Fig. 5.9 |",
-        f"| m | formation = triangle (total) | dynamic > static {numbers} - "
-        "| **agrees** | Fig. 5.9 |",
+        f"| m | formation = triangle | dynamic > static {numbers} - | **agrees** | Fig. 5.9 |",
         f"| m | big_loss = 4 | dynamic ≈ static (±1) {numbers} 0.04 | **agrees** | Fig. 5.9 |",
         f"| m | course = turns, big_loss = 4, seed = 1 | dynamic ≠ static * {numbers} - "
         "| **agrees** | Fig. 5.9 |",
