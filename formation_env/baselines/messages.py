@@ -27,6 +27,7 @@ __all__ = [
     "Payload",
     "ProtocolConfig",
     "ProtocolStats",
+    "Ready",
     "SwitchEvent",
     "Wait",
 ]
@@ -106,7 +107,20 @@ class Applied:
     to: frozenset[str]
 
 
-Addressed = Wait | Commit | GraphUpdate | Applied
+@dataclass(frozen=True)
+class Ready:
+    """``sender`` recomputed switch ``epoch`` and holds its edge (``ProtocolConfig.adoption``).
+
+    Sent once, never acknowledged (the timeout variants acknowledge nothing);
+    the leader, holding the team, stops waiting for ``sender`` when it arrives.
+    """
+
+    epoch: int
+    sender: str
+    to: frozenset[str]
+
+
+Addressed = Wait | Commit | GraphUpdate | Applied | Ready
 """Payloads with a ``to`` set of receivers (all but acknowledgements)."""
 
 Payload = Addressed | Ack
@@ -133,6 +147,23 @@ class ProtocolConfig:
         table_step: What one loss adds to an impossible-monitoring entry.
         weight_map: Edge weight from the base weight and the entry.
         coordinator: The ``centralized`` coordinator (``None``: the leader at reset).
+        adoption: ``static``, ``dynamic``: the team moves on once the new
+            graph is adopted, not when the leader's timer ends. Every robot
+            reports ``Ready`` once it has recomputed and holds its edge (after
+            its own timer, which starts when it hears the first "wait"), and
+            the leader of the new graph keeps the team waiting until every
+            other robot's report has arrived or ``adoption_timeout`` steps
+            have passed. So the wait comes from the protocol: the timers, the
+            latency of the messages (a robot hears the "wait" a latency after
+            its sender stopped, and its report takes another), and lost
+            messages (a robot that missed the "wait" or whose report is lost
+            keeps the leader waiting until the timeout). The frames a robot
+            lost while it waited then do not count towards its next loss
+            (the thesis: a waiting robot cannot lose its target). Off by
+            default: the thesis's bare timer, every switch costing the
+            leader ``timeout`` steps; the evaluation's ``switching`` and
+            ``courses`` experiments switch it on.
+        adoption_timeout: Steps the leader waits for missing ``Ready`` reports.
 
     Raises:
         ScenarioError: A bad value, naming the field.
@@ -146,8 +177,13 @@ class ProtocolConfig:
     table_step: Fraction = Fraction(1, 4)
     weight_map: Callable[[Fraction, Fraction], Fraction | None] = inverse_complement
     coordinator: str | None = None
+    adoption: bool = False
+    adoption_timeout: int = 30
 
     def __post_init__(self) -> None:
+        if not isinstance(self.adoption, bool):
+            raise ScenarioError("adoption", f"expected true or false, got {self.adoption!r}")
+        _whole("adoption_timeout", self.adoption_timeout, 1)
         if self.variant not in VARIANTS:
             raise ScenarioError(
                 "variant", f"unknown variant {self.variant!r}; variants are {list(VARIANTS)}"

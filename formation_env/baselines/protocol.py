@@ -182,6 +182,8 @@ class SwitchingProtocol:
         coordinator = cfg.coordinator if cfg.coordinator is not None else env.leader
         self._team = Team(env, cfg, coordinator, self._memo)
         self._big_loss = cfg.big_loss if cfg.big_loss is not None else env.options.big_loss
+        timed = cfg.variant in ("static", "dynamic")
+        self._grace = self._big_loss if cfg.adoption and timed else 0
         graph = env.control_graph()
         table = ImpossibleMonitoringTable(
             update=additive_update(cfg.table_step), weight_map=cfg.weight_map
@@ -338,17 +340,25 @@ class SwitchingProtocol:
         A loss seen on consecutive steps is one loss. A moving robot declares
         it, unless it resumed this very step (the observation predates its new
         edge); a waiting one passes a new loss to :meth:`RobotProtocol.saw_loss`.
+        With ``adoption`` (timeout variants) the frames a robot lost while it
+        waited do not count: "when a robot receives a message to wait it stops
+        all its behaviors and waits. Thus it is impossible for it to lose its
+        target at this period" (thesis, Section 4.1), so it declares only once
+        it has lost more than ``big_loss`` frames since it resumed.
         """
         if True not in lost:
             return
         now = self._team.step
+        grace = self._grace
         for i, robot in enumerate(self._order):
             if not lost[i]:
                 continue
             fresh = robot.lost_at != now - 1
             robot.lost_at = now
             if robot.state == MOVING:
-                if robot.resumed_at == now:
+                if robot.resumed_at == now or (
+                    robot.resumed_at >= 0 and now - robot.resumed_at <= grace
+                ):
                     continue
                 report = robot.lose
             elif fresh:

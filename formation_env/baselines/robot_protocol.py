@@ -22,6 +22,7 @@ from formation_env.baselines.messages import (
     GraphUpdate,
     LostEdge,
     Payload,
+    Ready,
     Wait,
 )
 from formation_env.baselines.protocol_team import Team
@@ -104,6 +105,11 @@ class RobotProtocol:
         self._decided = False
         self._deferred: _Deferred | None = None
         self._applied: set[tuple[int, str]] = set()
+        self._holding = False  # the leader keeps the team waiting for the adoption reports
+        self._awaiting: set[str] = set()
+        self._await_since = 0
+        self._started = 0  # protocol step at which its last switch's timer started
+        self._ready_at: dict[str, int] = {}  # step at which each robot's last report came
 
     @property
     def waiting(self) -> bool:
@@ -117,6 +123,13 @@ class RobotProtocol:
         if isinstance(p, Ack):
             if p.to == self.name:
                 self._on_ack(p)
+        elif isinstance(p, Ready):
+            if self.name in p.to:
+                # a report may come before this robot's own timer ends
+                # a report may come before this robot's own timer ends; epochs of the
+                # timeout variants drift apart under loss, so reports are matched by time
+                self._ready_at[p.sender] = self._team.step
+                self._awaiting.discard(p.sender)
         elif isinstance(p, Wait | Commit | GraphUpdate | Applied) and self.name in p.to:
             if isinstance(p, Wait):
                 self._on_wait(p)
@@ -174,6 +187,11 @@ class RobotProtocol:
             if now - self._deferred.since >= cfg.give_up:
                 self._take_edge(self._deferred.relost, self._deferred.affected)
             return
+        if self._holding:
+            if not self._awaiting or now - self._await_since >= cfg.adoption_timeout:
+                self._holding, self._awaiting = False, set()
+                self._resume()
+            return
         if self.timer is None:
             return
         waited = now - self.timer
@@ -220,6 +238,8 @@ class RobotProtocol:
     def _on_wait(self, p: Wait) -> None:
         variant = self._team.config.variant
         if variant in _TIMEOUT_VARIANTS:
+            # a new switch supersedes the adoption the leader waited for
+            self._holding, self._awaiting = False, set()
             self.pending.setdefault(p.sender, p.edge)
             self._stop()
         elif variant == "dynamic-ack":
@@ -341,6 +361,7 @@ class RobotProtocol:
         self.epoch += 1
         team.recomputed = True
         team.affected |= affected
+        self._started = team.step if self.timer is None else self.timer
         self._clear()
         self._arrive(self.id in robots, affected)
         return affected
@@ -385,4 +406,16 @@ class RobotProtocol:
                 self._reliable(("applied", epoch), applied, followers)
         if variant == "centralized" and self.name != team.coordinator:
             self._send(Ack("graph", self.epoch, self.name, team.coordinator))
+        if variant in _TIMEOUT_VARIANTS and team.config.adoption:
+            # The team moves on once the new graph is adopted (ProtocolConfig.adoption):
+            # every robot reports holding it, the leader of the new graph waits for all.
+            if g.leader == self.id:
+                # reports of this switch come after this robot's timer started
+                awaiting = {n for n in self._others if self._ready_at.get(n, -1) < self._started}
+                if awaiting:
+                    self._holding, self._await_since = True, team.step
+                    self._awaiting = awaiting
+                    return
+            else:
+                self._send(Ready(epoch, self.name, self._others))
         self._resume()

@@ -11,7 +11,8 @@ the simulation agrees.
                    diamond (Shayke -> Gavri, Ubu or Poli), fixed graphs forced
                    by Shayke's pan table (:mod:`.variants`), straight 6 m course.
 ``switching``      Section 5.2: the diamond, ``static`` vs ``dynamic``, big-loss
-                   threshold 4, 20 and 40 frames, ``blob-bursts`` noise.
+                   threshold 4, 20 and 40 frames, ``blob-bursts`` noise; the
+                   protocol with ``adoption`` (the wait comes from it).
 ``courses``        Beyond the thesis: the ``switching`` comparison on the
                    ``turns`` and ``obstacles`` courses with ``dynamic-ack``,
                    ``centralized`` and ``dynamic + aids`` added and 10%
@@ -92,6 +93,11 @@ def _fixed(n: int, seed: int) -> list[Trial]:
     return out
 
 
+ADOPTION: tuple[tuple[str, Any], ...] = (("adoption", True),)
+"""Protocol setting of ``switching`` and ``courses``: the team's wait comes from the
+protocol (the leader waits until the new graph is adopted), not from a bare timer."""
+
+
 def _switching(n: int, seed: int) -> list[Trial]:
     return [
         Trial(
@@ -102,6 +108,7 @@ def _switching(n: int, seed: int) -> list[Trial]:
             seed + k,
             big_loss=threshold,
             noise="blob-bursts",
+            policy_params=ADOPTION,
             focus="Shayke",
             all_robots=True,
         )
@@ -140,7 +147,7 @@ def _courses(n: int, seed: int) -> list[Trial]:
             big_loss=threshold,
             noise="blob-bursts",
             message_loss=0.1,
-            policy_params=params,
+            policy_params=(*ADOPTION, *params),
             focus="Shayke",
             labels=(("baseline", baseline),),
         )

@@ -140,8 +140,9 @@ def test_leader_is_paused_while_it_waits_and_released_after():
 
 # ---------------------------------------------------------------------- static
 def test_static_regenerates_the_same_graph_while_the_fault_lasts():
+    # the thesis's bare timer (adoption off): its timing is derived below
     stuck = [Fault("stuck-pan", "Shayke", start=1.0, angle_deg=30.0)]
-    env, protocol, obs = make("static", faults=stuck)
+    env, protocol, obs = make("static", faults=stuck, adoption=False)
     initial = dict(env.assignment)
     drive(env, protocol, obs, 300)
     stats = protocol.stats
@@ -156,7 +157,7 @@ def test_static_regenerates_the_same_graph_while_the_fault_lasts():
     assert all(not r.table.entries for r in protocol.robots.values())
     assert all(same(r.graph, protocol.robots["Gavri"].graph) for r in protocol.robots.values())
     # dynamic switching gives up the edge the stuck pan cannot keep, and settles
-    env, dynamic, obs = make("dynamic", faults=stuck)
+    env, dynamic, obs = make("dynamic", faults=stuck, adoption=False)
     drive(env, dynamic, obs, 300)
     assert dynamic.stats.switches < stats.switches // 3
     assert env.assignment["Shayke"] != initial["Shayke"]
@@ -367,7 +368,8 @@ def test_cycles_are_measured_and_the_ack_variant_avoids_them(variant):
     # Ubu and Poli lose Gavri on the same step; with 3/4 per loss each then prefers the
     # other. Under total loss the dynamic instances never hear each other: a cycle.
     loss = 1.0 if variant == "dynamic" else 0.5
-    env, protocol, obs = make(variant, loss=loss, table_step=Fraction(3, 4), give_up=60)
+    timed = {"adoption": False} if variant in ("static", "dynamic") else {}
+    env, protocol, obs = make(variant, loss=loss, table_step=Fraction(3, 4), give_up=60, **timed)
     cycles = 0
 
     def edit(step: int, observations: dict[str, np.ndarray]) -> None:

@@ -26,6 +26,7 @@ from formation_env.baselines.messages import (
     GraphUpdate,
     LostEdge,
     ProtocolConfig,
+    Ready,
     Wait,
 )
 from formation_env.baselines.protocol import SwitchingProtocol
@@ -513,7 +514,8 @@ def test_a_follower_takes_its_edge_on_a_retransmitted_or_early_applied(
 def test_robots_that_saw_the_same_losses_share_one_table_and_graph(variant: str) -> None:
     """Instances that start a switch from the same graph and table and know the same
     losses get the same result objects (the team computes the switch once)."""
-    env, protocol, obs = make(variant)
+    timed = {"adoption": False} if variant in ("static", "dynamic") else {}
+    env, protocol, obs = make(variant, **timed)
 
     def edit(step: int, observations: dict[str, np.ndarray]) -> None:
         if step in (5, 40):
@@ -605,10 +607,11 @@ def test_ack_the_reset_leader_collects_acknowledgements_once_it_follows() -> Non
 # ---------------------------------------------------- timeout variants' traffic
 @pytest.mark.parametrize("variant", ["static", "dynamic"])
 def test_timeout_variants_send_each_wait_once_and_nothing_else(variant: str) -> None:
-    """Nothing is acknowledged in the timeout variants: every message is a WAIT, sent
-    once, even in switches that re-select the leader (every robot affected)."""
+    """Nothing is acknowledged in the timeout variants: with the thesis's bare timer every
+    message is a WAIT, sent once, even in switches that re-select the leader (every robot
+    affected); with adoption each robot also reports READY once per switch it computed."""
     faults = [Fault("dead-sensor", "r0", start=1.0), Fault("blind", "r3", 1.0, 3.0)]
-    env, protocol, obs = make(variant, scenario="line-5-type4", faults=faults)
+    env, protocol, obs = make(variant, scenario="line-5-type4", faults=faults, adoption=False)
     sent = _recording(env, protocol)
     _run(env, protocol, obs, 150)
     assert protocol.stats.switches >= 2
@@ -617,6 +620,13 @@ def test_timeout_variants_send_each_wait_once_and_nothing_else(variant: str) -> 
     assert sent and all(isinstance(p, Wait) for _, _, p in sent)
     copies = [(p.sender, p.epoch, step) for step, _, p in sent]
     assert len({(s, e) for s, e, _ in copies}) == len(copies)  # one copy each
+    assert not any(r.outbox for r in protocol.robots.values())
+    env, protocol, obs = make(variant, scenario="line-5-type4", faults=faults, adoption=True)
+    sent = _recording(env, protocol)
+    _run(env, protocol, obs, 150)
+    ready = [(p.sender, p.epoch) for _, _, p in sent if isinstance(p, Ready)]
+    assert all(isinstance(p, Wait | Ready) for _, _, p in sent)
+    assert ready and len(set(ready)) == len(ready)  # one report per robot and switch
     assert not any(r.outbox for r in protocol.robots.values())
 
 

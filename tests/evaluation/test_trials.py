@@ -181,3 +181,17 @@ def test_rows_count_hidden_targets_and_collisions_batched_as_alone() -> None:
         ]
         assert row["hidden_target_steps"] > 0 and row["collisions"] > 0
         assert row["hidden_target_steps"].is_integer() and row["collisions"].is_integer()
+
+
+def test_switching_trials_with_adoption_batched_as_alone() -> None:
+    """The switching experiment's trials (protocol with adoption) give one row whether batched."""
+    from formation_env.evaluation.experiments import EXPERIMENTS
+    from formation_env.evaluation.trials import run_trial_batch
+
+    trials = [t for t in EXPERIMENTS["switching"].trials(2) if t.big_loss == 4]
+    assert all(dict(t.policy_params) == {"adoption": True} for t in trials)
+    for policy in ("static", "dynamic"):
+        chosen = [t for t in trials if t.policy == policy]
+        alone = [run_trial(t) for t in chosen]
+        assert any(r["switches"] > 0 for r in alone)
+        assert _same(run_trial_batch(chosen), alone)
