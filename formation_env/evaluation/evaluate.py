@@ -44,6 +44,9 @@ from formation_env.world.noise import NOISE_FAMILY
 
 __all__ = ["evaluate", "experiment_names", "run_experiment"]
 
+THESIS_TRIALS = 15
+"""Trials per condition of the thesis's experiments (Sections 5.1 and 5.2), the default."""
+
 _REPORT_METRICS = (
     "course_time_s",
     "connected_pct",
@@ -74,7 +77,7 @@ def experiment_names(spec: str | Sequence[str]) -> list[str]:
 def evaluate(
     experiments: str | Sequence[str] = "all",
     *,
-    trials: int = 15,
+    trials: int = THESIS_TRIALS,
     seed: int = 0,
     workers: int = 1,
     backend: str = "local",
@@ -374,6 +377,16 @@ def _report(
         f"run in {elapsed:.1f} s with {workers} worker(s), backend {backend}. "
         "Rows: `trials.csv`; statistics: `summary.json`.",
         "",
+        *(
+            [
+                f"**A reduced run**: {trials} trials per condition where the thesis ran "
+                f"{THESIS_TRIALS}. Its verdicts are a smoke test; run `formation-env evaluate` "
+                "without `--trials` for the thesis's size.",
+                "",
+            ]
+            if trials < THESIS_TRIALS
+            else []
+        ),
         "## Against the thesis",
         "",
         "Verdict counts: " + ", ".join(f"{k} {n}" for k, n in sorted(tally.items())) + ".",

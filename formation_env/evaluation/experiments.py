@@ -32,11 +32,10 @@ from __future__ import annotations
 from typing import Any
 
 from formation_env.errors import ScenarioError
+from formation_env.evaluation.bars import FIXED_BARS, SWITCHING_BARS
 from formation_env.evaluation.findings import (
     COURSE_FINDINGS,
-    FIXED_BARS,
     FIXED_FINDINGS,
-    SWITCHING_BARS,
     SWITCHING_FINDINGS,
 )
 from formation_env.evaluation.spec import Bar, Expectation, Experiment, FormationPlot

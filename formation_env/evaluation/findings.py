@@ -1,4 +1,4 @@
-"""What the thesis found in Chapter 5, and which of its figures each experiment redraws.
+"""What the thesis found in Chapter 5: the findings each experiment judges.
 
 Each finding is an :class:`~.spec.Expectation` with the thesis's words and
 its figure or table; the report (:mod:`.report`) says whether the simulation
@@ -8,13 +8,13 @@ thesis's "right follower" of the diamond is Poli here and its "left" is Ubu.
 
 from __future__ import annotations
 
-from formation_env.evaluation.spec import Bar, Better, Expectation
+from formation_env.evaluation.spec import Better, Expectation
 
 __all__ = [
     "COURSE_FINDINGS",
-    "FIXED_BARS",
+    "DISTANCE_MARGIN_MM",
     "FIXED_FINDINGS",
-    "SWITCHING_BARS",
+    "PERCENT_MARGIN",
     "SWITCHING_FINDINGS",
 ]
 
@@ -160,70 +160,38 @@ SWITCHING_FINDINGS: tuple[Expectation, ...] = (
     ),
 )
 """The thesis's Section 5.2 findings, one per cell of its Tables 5.2-5.5 and Figures 5.11 and
-5.13 (Table 5.4 prints the angle and both totals as 0.0000000: p < 5e-8)."""
+5.13 (Table 5.4 prints the angle and both totals as 0.0000000: p < 5e-8), and what Figures
+5.10 and 5.13 show of ``dynamic`` across the thresholds."""
 
-SWITCHING_BARS: tuple[Bar, ...] = (
-    Bar(
-        "fig5_8_distance_error",
-        "shayke_leader_distance_error_mm",
-        "Shayke's distance error to the leader (Fig. 5.8)",
-        "mm",
-        "big_loss",
-    ),
-    Bar(
-        "fig5_9_angle_error",
-        "shayke_leader_angle_error_deg",
-        "Shayke's angle error to the leader (Fig. 5.9)",
-        "deg",
-        "big_loss",
-    ),
-    Bar(
-        "fig5_11_position_error",
-        "shayke_leader_position_error_mm",
-        "Shayke's placement error relative to the leader (Fig. 5.11)",
-        "mm",
-        "big_loss",
-    ),
-    Bar(
-        "fig5_12_course_time",
-        "course_time_s",
-        "Time to complete the course (Fig. 5.12)",
-        "s",
-        "big_loss",
-    ),
-    Bar(
-        "fig5_13_connected",
+SWITCHING_FINDINGS += (
+    Expectation(
         "connected_pct",
-        "Time the group remained connected (Fig. 5.13)",
-        "%",
-        "big_loss",
+        4,
+        40,
+        "same",
+        "with switching, the time connected 'essentially remains constant despite the "
+        "significant change in the environmental conditions' (Fig. 5.13; margin 10 points)",
+        (("policy", "dynamic"),),
+        significant=False,
+        margin=PERCENT_MARGIN,
+        split=False,
+        compare="big_loss",
     ),
-    Bar(
-        "fig5_14a_formation_distance",
-        "formation_pct_distance",
-        "Formation kept: distance (Fig. 5.14-a)",
-        "% of follower-steps",
-        "big_loss",
+    Expectation(
+        "shayke_leader_position_error_mm",
+        4,
+        40,
+        "same",
+        "the dynamic control graph yields results 'more consistent across the experimental "
+        "conditions' (Fig. 5.10; Shayke's placement error, margin 50 mm)",
+        (("policy", "dynamic"),),
+        significant=False,
+        margin=DISTANCE_MARGIN_MM,
+        split=False,
+        compare="big_loss",
     ),
-    Bar(
-        "fig5_14b_formation_angle",
-        "formation_pct_angle",
-        "Formation kept: angle (Fig. 5.14-b)",
-        "% of follower-steps",
-        "big_loss",
-    ),
-    Bar(
-        "fig5_14c_formation_both",
-        "formation_pct_both",
-        "Formation kept: both (Fig. 5.14-c)",
-        "% of follower-steps",
-        "big_loss",
-    ),
-    Bar(
-        "switches", "switches", "Calls to the switching procedure (Table 5.5)", "count", "big_loss"
-    ),
-    Bar("shayke_big_losses", "shayke_big_losses", "Shayke's big losses", "count", "big_loss"),
 )
+
 
 _TRIANGLE = (("formation", "triangle"),)
 _DIAMOND = (("formation", "diamond"),)
@@ -285,29 +253,43 @@ FIXED_FINDINGS: tuple[Expectation, ...] = (
     ),
 )
 
-FIXED_BARS: tuple[Bar, ...] = tuple(
-    Bar(
-        f"fig5_5_{f}_position_error_{r.lower()}",
-        f"{r.lower()}_position_error_mm",
-        f"{r}'s position error, {f} (Fig. 5.5)",
-        "mm",
-        None,
-        ((("formation", f)),),
-    )
-    for f, robots in (("triangle", ("Poli", "Shayke")), ("diamond", ("Ubu", "Poli", "Shayke")))
-    for r in robots
-) + tuple(
-    Bar(
-        f"fig5_7_{f}_{kind}_losses",
-        f"shayke_{kind}_losses",
-        f"Shayke's {kind} losses, {f} (Fig. 5.7)",
-        "count",
-        None,
-        ((("formation", f)),),
-    )
-    for f in ("triangle", "diamond")
-    for kind in ("little", "big")
+FIXED_FINDINGS += (
+    Expectation(
+        "poli_position_error_mm",
+        "Gavri",
+        "Poli",
+        "same",
+        "Poli's position error hardly changes, as its monitoring rule does not: 7.7 vs 5.3 cm "
+        "(Section 5.1, Fig. 5.5-a; margin 50 mm)",
+        _TRIANGLE,
+        significant=False,
+        margin=DISTANCE_MARGIN_MM,
+    ),
+    Expectation(
+        "shayke_leader_offset_x_mm",
+        "Ubu",
+        "Gavri",
+        "higher",
+        "following the leader itself, Shayke loses it intermittently and moves too close to it "
+        "(Section 5.1, Fig. 5.6-b): it sits further forward than when it follows Ubu",
+        _DIAMOND,
+        significant=False,
+    ),
+    *(
+        Expectation(
+            "shayke_leader_position_error_mm",
+            "Gavri",
+            other,
+            "lower",
+            "the diamond keeps its shape better when Shayke monitors the leader indirectly "
+            f"(Fig. 5.6-b, the thesis's conclusion): Shayke on {other}",
+            _DIAMOND,
+            significant=False,
+        )
+        for other in ("Ubu", "Poli")
+    ),
 )
+
 
 _COURSE_METRICS: tuple[tuple[str, Better, str], ...] = (
     ("connected_pct", "higher", "connected longer"),

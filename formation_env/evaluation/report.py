@@ -109,8 +109,9 @@ def judge(rows: Sequence[Row], expectation: Expectation, compare: str) -> dict[s
         ``margin`` and ``equivalence_p`` are ``None`` but for ``same``.
     """
     e = expectation
-    side_a = metric_values([r for r in rows if r[compare] == e.a], e.metric)
-    side_b = metric_values([r for r in rows if r[compare] == e.b], e.metric)
+    column = compare if e.compare is None else e.compare
+    side_a = metric_values([r for r in rows if r[column] == e.a], e.metric)
+    side_b = metric_values([r for r in rows if r[column] == e.b], e.metric)
     mean_a, mean_b = mean_ci(side_a)[0], mean_ci(side_b)[0]
     p = welch(side_a, side_b)
     equivalence = None
@@ -148,7 +149,8 @@ def verdicts(rows: Sequence[Row], experiment: Experiment) -> list[dict[str, Any]
     for e in experiment.expectations:
         kept = [r for r in rows if all(r.get(c) == v for c, v in e.where)]
         fixed = {c for c, _ in e.where}
-        strata = [c for c in experiment.strata if c not in fixed] if e.split else []
+        strata = [c for c in experiment.strata if c not in fixed and c != e.compare]
+        strata = strata if e.split else []
         cases: list[tuple[dict[str, Any], list[Row]]] = []
         if strata:
             groups: dict[tuple[Any, ...], list[Row]] = {}

@@ -47,17 +47,21 @@ class Expectation:
             as none, in the metric's unit, with its reason in ``thesis``.
         split: Judge per stratum of the experiment as well as in total
             (``False``: the total only, as for a thesis table's "Total" row).
+        compare: The column whose values ``a`` and ``b`` are (``None``: the
+            experiment's ``compare``), e.g. ``"big_loss"`` to compare two
+            thresholds of one policy.
     """
 
     metric: str
-    a: str
-    b: str
+    a: Any
+    b: Any
     better: Better
     thesis: str
     where: tuple[tuple[str, Any], ...] = ()
     significant: bool = True
     margin: float | None = None
     split: bool = True
+    compare: str | None = None
 
     def __post_init__(self) -> None:
         if self.better not in BETTER:

@@ -225,16 +225,18 @@ def fixed_report(tmp_path_factory: pytest.TempPathFactory) -> tuple[list[dict[st
 def test_real_fixed_triangle_findings(fixed_report: tuple[list[dict[str, Any]], str]) -> None:
     found, report = fixed_report
     triangle = [v for v in found if v["where"] == {"formation": "triangle"}]
-    # 5.9 vs 13.2 mm on the triangle alone: p = 0.019, but Holm over the table's 4 tests
-    # (the loss counts are 0 vs 0, no test) makes it 0.075: two trials cannot show it
+    # 5.9 vs 13.2 mm on the triangle alone: p = 0.019, but Holm over the table's tests
+    # (the loss counts are 0 vs 0, no test) lifts it above 0.05: two trials cannot show it
     assert [(v["metric"], v["verdict"]) for v in triangle] == [
         ("shayke_position_error_mm", "inconclusive"),
         ("shayke_little_losses", "inconclusive"),  # 0 vs 0: Shayke never loses Gavri or Poli
         ("shayke_big_losses", "inconclusive"),
+        ("poli_position_error_mm", "agrees"),  # within 50 mm whoever Shayke follows
     ]
-    first = triangle[0]
-    assert first["p"] < 0.05 < first["p_holm"] == pytest.approx(4 * first["p"])
+    first, poli = triangle[0], triangle[3]
+    assert first["p"] < 0.05 < first["p_holm"]
     assert first["effect"]["estimate"] == pytest.approx(first["mean_b"] - first["mean_a"])
+    assert poli["equivalence_p_holm"] < 0.05 and abs(poli["effect"]["estimate"]) < 5.0
     assert all(v["stratum"] == {} for v in found)  # the where fixes the only stratum
     assert all((v["n_a"], v["n_b"]) == (2, 2) for v in found)  # 2 trials per side, one formation
     lines = [line for line in report.splitlines() if "| formation = triangle | Poli >" in line]
@@ -243,4 +245,18 @@ def test_real_fixed_triangle_findings(fixed_report: tuple[list[dict[str, Any]], 
     assert all(
         "| 0 | 0 | 0 [0, 0] | - | - | - | - | **inconclusive** |" in line for line in lines[1:]
     )
-    assert "inconclusive 6" in report and "Power: with 2 and 2 trials" in report
+    assert "agrees 1" in report and "Power: with 2 and 2 trials" in report
+
+
+def test_every_finding_names_its_source_and_is_judged_somewhere() -> None:
+    """Each finding cites a figure, table or section of the thesis (or says it goes beyond
+    it), and the rows of its experiment have the columns it restricts and compares."""
+    import re
+
+    source = re.compile(r"(Fig\. \d|Table \d|Section \d|beyond the thesis)")
+    for spec in EXPERIMENTS.values():
+        columns = set(spec.by) | set(spec.strata)
+        for e in spec.expectations:
+            assert source.search(e.thesis), (spec.name, e.thesis)
+            assert {c for c, _ in e.where} <= columns | {"policy"}, (spec.name, e.where)
+            assert (e.compare or spec.compare) in columns, (spec.name, e.compare)
