@@ -1,10 +1,23 @@
 """Robot types and formations of the thesis, and generators of common formations.
 
-Robot types follow the thesis tables exactly (Table 3.1: ``type1``; Tables
-5.6-5.8: ``type2``-``type4``; Table 5.1: ``aibo``); lengths are in mm and angles
-in degrees. Formations use the scenario format's frame (README): x
-points in the direction of movement, y to the left, and positions are rounded
-to 0.01 mm so that they are short exact decimals.
+Robot types follow the thesis tables (Table 3.1: ``type1``; Tables 5.6-5.8:
+``type2``-``type4``; Table 5.1: ``aibo``); lengths are in mm and angles in
+degrees. Formations use the scenario format's frame (README): x points in the
+direction of movement, y to the left, and positions are rounded to 0.01 mm so
+that they are short exact decimals.
+
+One angle convention holds for every thesis table: the thesis's positive
+angles are to the right (Section 5.1 puts Gavri "20 degrees to the right of
+Shayke", and the diamond's coordinates put Gavri at negative y), the format's
+to the left, so every thesis angle is mirrored: ``[a, b]`` becomes ``[-b, -a]``.
+Every table but one is symmetric, so mirroring leaves it unchanged: Table 5.8's
+type-4 pans (``type4``) are the exception, and so are the pan tables
+written for Section 5.1 (:mod:`formation_env.evaluation.variants`). The
+type-4 pans as printed are the robot type ``type4-printed``. Of the presets,
+the graph of only ``stairs-9-type4`` depends on the convention (its staircase
+is not left-right symmetric: leader r4 mirrored, r3 as printed); the
+other convention is the preset ``stairs-9-type4-printed``. The symmetric
+formations use the mirrored sensor instead, the same graph.
 
 The thesis prints no coordinates for the Section 5.3 formations (triangle of 7,
 square of 8, stairs of 9), nor the side of the AIBO triangle; those presets are
@@ -86,11 +99,30 @@ def _sensor(name: str, distance: str, field_of_view: str, pan: str) -> Sensor:
     return Sensor(name, *(_table(attribute, rows) for attribute, rows in tables))
 
 
-_TYPE4_PANS = (
+_TYPE4_PANS_PRINTED = (
     "[0, 10] | [-180, -170] | [-82, -72] | [-36, -26] | [36, 46] | [72, 82] | "
     "[108, 118] | [114, 124]"
 )
-"""Pans of sensors s1-s8 of type4 (Table 5.8), as printed: the last two overlap."""
+"""Pans of sensors s1-s8 of type4 (Table 5.8), as printed (the thesis's frame): the last two
+overlap."""
+
+_TYPE4_PANS = (
+    "[-10, 0] | [170, 180] | [72, 82] | [26, 36] | [-46, -36] | [-82, -72] | "
+    "[-118, -108] | [-124, -114]"
+)
+"""Table 5.8's pans in the scenario format's frame: every angle mirrored (see the module
+docstring); the printed [-180, -170] becomes [170, 180], as -180 is not an angle here."""
+
+
+def _type4(pans: str) -> RobotType:
+    return RobotType(
+        tuple(
+            _sensor(f"s{k}", "[0, 400] 0.1 | (400, 900] 0.2", "[-20, 20] 0.3", f"{pan} 0.1")
+            for k, pan in enumerate(pans.split(" | "), start=1)
+        ),
+        _BODY_RADIUS,
+    )
+
 
 _ROBOT_TYPES: dict[str, RobotType] = {
     "type1": RobotType(
@@ -119,13 +151,8 @@ _ROBOT_TYPES: dict[str, RobotType] = {
         ),
         _BODY_RADIUS,
     ),
-    "type4": RobotType(
-        tuple(
-            _sensor(f"s{k}", "[0, 400] 0.1 | (400, 900] 0.2", "[-20, 20] 0.3", f"{pan} 0.1")
-            for k, pan in enumerate(_TYPE4_PANS.split(" | "), start=1)
-        ),
-        _BODY_RADIUS,
-    ),
+    "type4": _type4(_TYPE4_PANS),
+    "type4-printed": _type4(_TYPE4_PANS_PRINTED),
     "aibo": RobotType(
         (
             _sensor(
@@ -392,6 +419,10 @@ def _fixed() -> dict[str, Callable[[], Scenario]]:
             name = f"{shape}-{team}"
             fixed[name] = functools.partial(_section_53, name, shape, team)
         fixed[shape] = functools.partial(_section_53, shape, shape, _DEFAULT_TEAM[shape])
+    # The one team whose control graph depends on the angle convention (module docstring)
+    fixed["stairs-9-type4-printed"] = functools.partial(
+        _section_53, "stairs-9-type4-printed", "stairs-9", "type4-printed"
+    )
     return fixed
 
 

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import dataclasses
 import math
 from decimal import Decimal
 
@@ -41,7 +42,7 @@ def test_fixed_presets_are_listed() -> None:
     expected = {"aibo-diamond", "aibo-triangle", "triangle-7", "square-8", "stairs-9"}
     for shape in ("triangle-7", "square-8", "stairs-9"):
         expected |= {f"{shape}-type{k}" for k in range(1, 5)}
-    expected |= {"square-8-mixed", "stairs-9-mixed"}
+    expected |= {"square-8-mixed", "stairs-9-mixed", "stairs-9-type4-printed"}
     expected -= {"square-8-type2"}  # no legal control graph exists: see the presets docstring
     assert set(FIXED) == expected
     assert "grid-16-type4" in preset_names()
@@ -124,7 +125,7 @@ def test_aibo_triangle_geometry() -> None:
 
 
 def test_robot_types_follow_thesis_tables() -> None:
-    assert set(ROBOT_TYPES) == {"type1", "type2", "type3", "type4", "aibo"}
+    assert set(ROBOT_TYPES) == {"type1", "type2", "type3", "type4", "type4-printed", "aibo"}
     (sensor,) = robot_type("type1").sensors
     assert [(str(e.range), e.cost) for e in sensor.field_of_view.entries] == [
         ("[-30, 30]", Decimal("0.2")),
@@ -137,9 +138,8 @@ def test_robot_types_follow_thesis_tables() -> None:
         "(5, 90]",
     ]
     assert robot_type("type2").sensors[0].distance.entries[0].cost == 0
-    type4 = robot_type("type4")
-    assert [s.name for s in type4.sensors] == [f"s{k}" for k in range(1, 9)]
-    assert [str(s.pan.entries[0].range) for s in type4.sensors] == [
+    printed = robot_type("type4-printed")  # Table 5.8 as printed, the thesis's frame
+    assert [str(s.pan.entries[0].range) for s in printed.sensors] == [
         "[0, 10]",
         "[-180, -170]",
         "[-82, -72]",
@@ -149,6 +149,20 @@ def test_robot_types_follow_thesis_tables() -> None:
         "[108, 118]",
         "[114, 124]",
     ]
+    type4 = robot_type("type4")  # mirrored into the format's frame, positive to the left
+    assert [s.name for s in type4.sensors] == [f"s{k}" for k in range(1, 9)]
+    for mirrored, original in zip(type4.sensors, printed.sensors, strict=True):
+        m, o = mirrored.pan.entries[0].range, original.pan.entries[0].range
+        if o.lo == -180:  # -180 is no angle of the format: [-180, -170] is [170, 180]
+            assert (m.lo, m.hi) == (170, 180)
+        else:
+            assert (m.lo, m.hi, m.lo_closed, m.hi_closed) == (
+                -o.hi,
+                -o.lo,
+                o.hi_closed,
+                o.lo_closed,
+            )
+        assert mirrored.field_of_view == original.field_of_view  # symmetric: unchanged
     for s in type4.sensors:
         assert [(e.range, e.cost) for e in s.distance.entries] == [
             (Interval.parse("[0, 400]", "r"), Decimal("0.1")),
@@ -289,3 +303,23 @@ def test_unknown_robot_type() -> None:
         robot_type("type9")
     assert info.value.field == "robot_type"
     assert "type9" in str(info.value)
+
+
+def test_only_the_staircase_of_type4_depends_on_the_angle_convention() -> None:
+    """Mirroring every table leaves each symmetric formation's graph the same up to the
+    mirrored sensor; the staircase of type4 robots gets another leader."""
+    from formation_env.graphs.control import control_graph
+    from formation_env.graphs.multigraph import monitoring_multigraph
+
+    def targets(name: str) -> tuple[object, ...]:
+        g = control_graph(monitoring_multigraph(preset(name)))
+        return g.leader, g.target
+
+    assert targets("stairs-9-type4") != targets("stairs-9-type4-printed")
+    assert targets("stairs-9-type4")[0] == 4 and targets("stairs-9-type4-printed")[0] == 3
+    for shape in ("triangle-7", "square-8"):
+        mirrored = preset(f"{shape}-type4")
+        printed = dataclasses.replace(mirrored, robot_types={"type4": robot_type("type4-printed")})
+        a = control_graph(monitoring_multigraph(mirrored))
+        b = control_graph(monitoring_multigraph(printed))
+        assert (a.leader, a.target) == (b.leader, b.target)

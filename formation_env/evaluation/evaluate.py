@@ -293,7 +293,8 @@ def _graphs(spec: Experiment, folder: Path, draw: bool) -> str:
             ]
             for e in graph.edges()
         ]
-        formation, team = name.rsplit("-", 1)
+        parts = name.split("-")  # "stairs-9-type4-printed": formation stairs-9
+        formation, team = "-".join(parts[:2]), "-".join(parts[2:])
         targets.setdefault(formation, {})[team] = tuple(str(r[1]) for r in rows)
         lines += [f"### {name} (leader {graph.leader_name})", ""]
         if draw:

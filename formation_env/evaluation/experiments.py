@@ -65,9 +65,11 @@ HETEROGENEOUS_PRESETS: tuple[str, ...] = (
     "stairs-9-type1",
     "stairs-9-type3",
     "stairs-9-type4",
+    "stairs-9-type4-printed",
     "stairs-9-mixed",
 )
-"""The teams of Figures 5.16-5.18 (``square-8-type2`` has no legal graph)."""
+"""The teams of Figures 5.16-5.18 (``square-8-type2`` has no legal graph), and
+``stairs-9-type4`` under the other angle convention (type-4 pans as printed)."""
 
 
 def _fixed(n: int, seed: int) -> list[Trial]:

@@ -168,7 +168,7 @@ def test_static_regenerates_the_same_graph_while_the_fault_lasts():
 def test_follower_without_edges_becomes_the_leader(variant):
     # in line-5-type4 r0 has one edge (to r1); losing it leaves only r0 able to lead
     env, protocol, obs = make(
-        variant, scenario="line-5-type4", faults=[Fault("dead-sensor", "r0", start=1.0)]
+        variant, scenario="line-5-type4-printed", faults=[Fault("dead-sensor", "r0", start=1.0)]
     )
     assert env.leader == "r2"
     drive(env, protocol, obs, 150)

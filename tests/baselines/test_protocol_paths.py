@@ -66,7 +66,7 @@ def test_a_deferred_edge_of_a_relost_robot_is_retaken_when_its_target_applied(
     declared. The APPLIED is acknowledged, so r1 stops retransmitting it.
     """
     faults = [Fault("blind", "r0", 1.0, blind), Fault("blind", "r1", 1.0, blind)]
-    env, protocol, obs = make(variant, scenario="line-5-type4", faults=faults)
+    env, protocol, obs = make(variant, scenario="line-5-type4-printed", faults=faults)
     initial = dict(env.assignment)
     declared = _count_declarations(protocol)
     deferred: list[bool] = []  # per message r0 received: whether its edge was deferred
@@ -191,7 +191,7 @@ def test_centralized_robots_adopt_the_kept_graph_when_no_legal_graph_is_left() -
     (not the table's re-weighted view of it, which lacks r4's edge)."""
     faults = [Fault("dead-sensor", "r0", start=1.0), Fault("dead-sensor", "r4", start=1.0)]
     env, protocol, obs = make(
-        "centralized", scenario="line-5-type4", faults=faults, table_step=Fraction(1)
+        "centralized", scenario="line-5-type4-printed", faults=faults, table_step=Fraction(1)
     )
     chief = protocol.robots["r2"]  # the coordinator: the leader at reset
     at_rest: list[bool] = []
@@ -227,7 +227,7 @@ def _deferred_hears_the_next_switch(variant: str) -> None:
     give_up = 30
     # the leader r2 between r0 -> r1 and r3 -> r4; r0 (line), r4 (column) have one edge each
     if variant == "centralized":  # r0 defers; the coordinator r2 drives the switches
-        scenario, late, early, other, at = "line-5-type4", "r0", "r1", "r3", 45
+        scenario, late, early, other, at = "line-5-type4-printed", "r0", "r1", "r3", 45
     else:  # r4 defers: r3 (the smaller id) commits the first switch
         scenario, late, early, other, at = "column-5-type4", "r4", "r3", "r1", 32
     faults = [Fault("blind", late, 1.0, 6.0), Fault("blind", early, 1.0, 2.5)]
@@ -326,7 +326,9 @@ def test_a_deferred_edge_is_taken_after_give_up_when_no_applied_comes(
     and the blind spell, ending within ``big_loss`` steps of that, costs no second loss."""
     give_up = 30
     faults = [Fault("blind", "r0", 1.0, blind), Fault("blind", "r1", 1.0, 2.5)]
-    env, protocol, obs = make(variant, scenario="line-5-type4", faults=faults, give_up=give_up)
+    env, protocol, obs = make(
+        variant, scenario="line-5-type4-printed", faults=faults, give_up=give_up
+    )
     initial = dict(env.assignment)
     declared = _count_declarations(protocol)
     r0 = protocol.robots["r0"]
@@ -479,7 +481,7 @@ def test_a_follower_takes_its_edge_on_a_retransmitted_or_early_applied(
     copy, ``retransmit`` steps later. If it misses the first copy of the graph, r1's
     APPLIED comes before the graph does, and r0 takes its edge on the graph at once."""
     faults = [Fault("blind", "r0", 1.0, 3.0), Fault("blind", "r1", 1.0, 2.5)]
-    env, protocol, obs = make(variant, scenario="line-5-type4", faults=faults)
+    env, protocol, obs = make(variant, scenario="line-5-type4-printed", faults=faults)
     declared = _count_declarations(protocol)
     r0 = protocol.robots["r0"]
     handle = r0.handle
@@ -585,7 +587,7 @@ def test_ack_the_reset_leader_collects_acknowledgements_once_it_follows() -> Non
     the switch holds both losses and every table records both."""
     faults = [Fault("dead-sensor", "r0", start=1.0)]
     env, protocol, obs = make(
-        "dynamic-ack", scenario="line-5-type4", faults=faults, table_step=Fraction(1)
+        "dynamic-ack", scenario="line-5-type4-printed", faults=faults, table_step=Fraction(1)
     )
     sent = _recording(env, protocol)
 
@@ -611,7 +613,9 @@ def test_timeout_variants_send_each_wait_once_and_nothing_else(variant: str) -> 
     message is a WAIT, sent once, even in switches that re-select the leader (every robot
     affected); with adoption each robot also reports READY once per switch it computed."""
     faults = [Fault("dead-sensor", "r0", start=1.0), Fault("blind", "r3", 1.0, 3.0)]
-    env, protocol, obs = make(variant, scenario="line-5-type4", faults=faults, adoption=False)
+    env, protocol, obs = make(
+        variant, scenario="line-5-type4-printed", faults=faults, adoption=False
+    )
     sent = _recording(env, protocol)
     _run(env, protocol, obs, 150)
     assert protocol.stats.switches >= 2
@@ -621,7 +625,9 @@ def test_timeout_variants_send_each_wait_once_and_nothing_else(variant: str) -> 
     copies = [(p.sender, p.epoch, step) for step, _, p in sent]
     assert len({(s, e) for s, e, _ in copies}) == len(copies)  # one copy each
     assert not any(r.outbox for r in protocol.robots.values())
-    env, protocol, obs = make(variant, scenario="line-5-type4", faults=faults, adoption=True)
+    env, protocol, obs = make(
+        variant, scenario="line-5-type4-printed", faults=faults, adoption=True
+    )
     sent = _recording(env, protocol)
     _run(env, protocol, obs, 150)
     ready = [(p.sender, p.epoch) for _, _, p in sent if isinstance(p, Ready)]

@@ -65,7 +65,7 @@ def test_experiment_trials_cover_the_thesis_design() -> None:
     assert len(EXPERIMENTS["courses"].trials(2, seed=7)) == 2 * 5 * 3 * 2
     assert {t.seed for t in EXPERIMENTS["courses"].trials(2, seed=7)} == {7, 8}
     heterogeneous = EXPERIMENTS["heterogeneous"].trials(1)
-    assert len(heterogeneous) == 60  # 10 teams x 2 courses x 3 baselines
+    assert len(heterogeneous) == 66  # 11 teams x 2 courses x 3 baselines
     baselines = {(dict(t.labels)["baseline"], t.policy, t.policy_params) for t in heterogeneous}
     assert baselines == {
         ("fixed", "fixed", ()),

@@ -169,7 +169,9 @@ def test_rows_count_hidden_targets_and_collisions_batched_as_alone() -> None:
 
     trials = [Trial("stairs", "dynamic", "stairs-9-mixed", "obstacles", seed=s) for s in (2, 1)]
     alone = [run_trial(t) for t in trials]
-    # Seed 2 runs longer: the batch goes on stepping seed 1's finished team.
+    if alone[0]["steps"] < alone[1]["steps"]:  # the longer episode first
+        trials, alone = trials[::-1], alone[::-1]
+    # the batch goes on stepping the shorter episode's finished team
     assert alone[0]["steps"] > alone[1]["steps"]
     assert _same(run_trial_batch(trials), alone)
     for row in alone:

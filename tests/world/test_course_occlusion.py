@@ -33,7 +33,7 @@ def _blocked_steps(scenario: str, course: str) -> tuple[int, int]:
     return blocked, steps
 
 
-@pytest.mark.parametrize("scenario", ["stairs-9", "triangle-7-type4"])
+@pytest.mark.parametrize("scenario", ["stairs-9-mixed", "triangle-7-type4"])
 def test_obstacles_hide_targets_during_turns(scenario):
     blocked, steps = _blocked_steps(scenario, "obstacles")
     assert follower_done(steps) and blocked > 10

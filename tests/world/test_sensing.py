@@ -95,8 +95,9 @@ def test_geometry_from_aibo_preset_is_in_si_units() -> None:
 def test_geometry_picks_the_named_sensor_of_each_robot() -> None:
     scenario = line(3)  # type4: eight sensors with different pans
     g = SensorGeometry.from_scenario(scenario, [0, 6, 7])
-    assert np.allclose(np.degrees(g.pan_min), [0, 108, 114])
-    assert np.allclose(np.degrees(g.pan_max), [10, 118, 124])
+    # Table 5.8's pans mirrored into the format's frame: s1 [-10, 0], s7 [-118, -108], ...
+    assert np.allclose(np.degrees(g.pan_min), [-10, -118, -124])
+    assert np.allclose(np.degrees(g.pan_max), [0, -108, -114])
     assert np.allclose(g.range_max, 0.9) and np.allclose(g.body_radius, 0.1)
 
 

@@ -134,6 +134,9 @@ def test_detection_parameters_order() -> None:
         distance_noise=0.05,
         bearing_noise=0.02,
         miss_correlation=0.4,
+        edge_width=0.1,
+        pan_limit=0.6,
+        pan_factor=0.5,
     )
     assert detection_parameters(model, bursts=True).tolist() == [
         0.7,
@@ -143,8 +146,11 @@ def test_detection_parameters_order() -> None:
         0.05,
         0.02,
         1.0,
+        0.1,
+        0.6,
+        0.5,
     ]
-    assert detection_parameters(model, bursts=False)[-1] == 0.0
+    assert detection_parameters(model, bursts=False)[6] == 0.0
 
 
 def test_readings_of_maps_the_kernel_channels() -> None:
