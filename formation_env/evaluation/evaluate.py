@@ -32,6 +32,7 @@ from typing import Any
 from formation_env.baselines import METRIC_KEYS
 from formation_env.errors import ScenarioError
 from formation_env.evaluation.experiments import EXPERIMENTS, experiment
+from formation_env.evaluation.graph_report import graphs_section
 from formation_env.evaluation.report import means_table, p_table, verdict_table, verdicts
 from formation_env.evaluation.spec import Experiment
 from formation_env.evaluation.stats import detectable_effect
@@ -209,7 +210,7 @@ def run_experiment(
                 drawn.append(("Sensitivity to the noise model", f"figures/{path.name}"))
         graphs = ""
         if spec.graphs:
-            graphs = _graphs(spec, work / "graphs", figures)
+            graphs = graphs_section(spec.graphs, work / "graphs", figures)
         text = _report(
             spec, summary, found, drawn, graphs, trials, seed, elapsed, workers, backend, len(rows)
         )
@@ -266,51 +267,6 @@ def _draw(
         )
         drawn.append((plot.title, f"figures/{path.name}"))
     return drawn
-
-
-def _graphs(spec: Experiment, folder: Path, draw: bool) -> str:
-    """Write the control graphs of ``spec.graphs``; return their Markdown section."""
-    from formation_env.evaluation.report import markdown_table
-    from formation_env.graphs.control import control_graph
-    from formation_env.graphs.export import format_exact
-    from formation_env.graphs.gallery import write_preset_graphs
-    from formation_env.graphs.multigraph import monitoring_multigraph
-    from formation_env.presets import preset
-
-    write_preset_graphs(folder, spec.graphs, draw=draw)
-    lines = ["## Control graphs", ""]
-    targets: dict[str, dict[str, tuple[str, ...]]] = {}
-    for name in spec.graphs:
-        graph = control_graph(monitoring_multigraph(preset(name)))
-        rows = [
-            [
-                e.follower,
-                e.target,
-                e.sensor,
-                format_exact(e.weight),
-                format_exact(e.path_cost),
-                e.hops,
-            ]
-            for e in graph.edges()
-        ]
-        parts = name.split("-")  # "stairs-9-type4-printed": formation stairs-9
-        formation, team = "-".join(parts[:2]), "-".join(parts[2:])
-        targets.setdefault(formation, {})[team] = tuple(str(r[1]) for r in rows)
-        lines += [f"### {name} (leader {graph.leader_name})", ""]
-        if draw:
-            lines += [f"![{name}](graphs/{name}.png)", ""]
-        header = ["follower", "target", "sensor", "weight", "path cost", "hops"]
-        lines += [markdown_table(header, rows), ""]
-    lines += ["### Do sensors change the monitoring rules? (Section 5.3)", ""]
-    for formation, teams in targets.items():
-        distinct = len(set(teams.values()))
-        verdict = "agrees" if distinct > 1 else "does not show it"
-        lines.append(
-            f"- {formation}: {len(teams)} teams ({', '.join(teams)}), {distinct} different "
-            f"target assignments: **{verdict}** (thesis: sensor configurations significantly "
-            "affect the monitoring rules)."
-        )
-    return "\n".join(lines) + "\n"
 
 
 _VERDICT_RULES = (
