@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["graphs_section", "social_section"]
+__all__ = ["graphs_section", "skipping_followers", "social_section"]
 
 
 def graphs_section(names: Sequence[str], folder: Path, draw: bool) -> str:
@@ -55,7 +55,51 @@ def graphs_section(names: Sequence[str], folder: Path, draw: bool) -> str:
             f"target assignments: **{verdict}** (thesis: sensor configurations significantly "
             "affect the monitoring rules)."
         )
+    if "triangle-7-type4" in names:
+        lines.append(_skip_finding("triangle-7-type4"))
     return "\n".join(lines) + "\n"
+
+
+def skipping_followers(name: str) -> list[tuple[str, str, str]]:
+    """Followers of preset ``name`` that monitor a robot nearer the leader over a closer one.
+
+    ``(follower, its target, the closer robot it could monitor)`` where the target is
+    farther from the follower than some robot the follower has an edge to, and that
+    closer robot has more hops to the leader: Fig. 5.16-b's pattern.
+    """
+    import math
+
+    from formation_env.graphs.control import control_graph
+    from formation_env.graphs.multigraph import monitoring_multigraph
+    from formation_env.presets import preset
+
+    scenario = preset(name)
+    mg = monitoring_multigraph(scenario)
+    graph = control_graph(mg)
+    xy = [(float(r.position[0]), float(r.position[1])) for r in scenario.robots]
+    names = scenario.names
+    out = []
+    for v, u in enumerate(graph.target):
+        if u is None:
+            continue
+        seen = {int(mg.target[e]) for e in range(mg.num_edges) if int(mg.source[e]) == v}
+        for w in seen - {u}:
+            hops_w, hops_u = graph.hops[w], graph.hops[u]
+            closer = math.dist(xy[v], xy[w]) < math.dist(xy[v], xy[u])
+            if closer and hops_w is not None and hops_u is not None and hops_w > hops_u:
+                out.append((names[v], names[u], names[w]))
+    return out
+
+
+def _skip_finding(name: str) -> str:
+    found = skipping_followers(name)
+    verdict = "agrees" if found else "does not show it"
+    where = "; ".join(f"{v} monitors {u}, not the closer {w}" for v, u, w in found) or "none"
+    return (
+        f"- Fig. 5.16-b, {name}: a trailing robot monitors a robot farther from it but nearer "
+        f"the leader, rather than a closer one further removed ({where}): **{verdict}** "
+        "(a reconstruction of the formation; the thesis prints no coordinates)."
+    )
 
 
 def social_section(names: Sequence[str]) -> list[str]:

@@ -82,3 +82,22 @@ def test_the_report_compares_both_optima_per_team() -> None:
     assert individual_individual <= individual_social  # and the other individually
     assert cells[5] == "yes"
     assert any("cannot be re-run" in line for line in lines)
+
+
+def test_fig_5_16_b_pattern_is_found_where_the_geometry_has_it() -> None:
+    import math
+
+    from formation_env.evaluation.graph_report import skipping_followers
+    from formation_env.presets import preset
+
+    assert skipping_followers("triangle-7-type4") == []  # the reconstruction: a plain chain
+    found = skipping_followers("square-8-type1")
+    assert ("r7", "r1", "r0") in found
+    scenario = preset("square-8-type1")
+    graph = control_graph(monitoring_multigraph(scenario))
+    xy = {r.name: (float(r.position[0]), float(r.position[1])) for r in scenario.robots}
+    index = {n: i for i, n in enumerate(scenario.names)}
+    for v, u, w in found:
+        assert graph.target[index[v]] == index[u]
+        assert math.dist(xy[v], xy[w]) < math.dist(xy[v], xy[u])
+        assert graph.hops[index[w]] > graph.hops[index[u]]
