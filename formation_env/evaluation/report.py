@@ -255,14 +255,16 @@ def _ci(interval: Mapping[str, Any]) -> str:
 def verdict_table(found: Sequence[Mapping[str, Any]]) -> str:
     """The verdicts as a Markdown table, one line per expectation and stratum.
 
-    Columns: where it holds ("(total)": pooled over the strata), the thesis's
-    claim (``≈`` with the margin for "no difference", ``≠`` for a difference
-    of unknown direction, ``*`` where the thesis found it significant), both
-    means, ``b - a`` and Hedges' g with 95% intervals, Welch p and its Holm
-    adjustment, the equivalence test's Holm-adjusted p, the verdict and the
-    thesis's source; after a noise sweep also the robustness (the share of
-    noise models under which the finding agrees, then each model's verdict:
-    A agrees, D disagrees, I inconclusive).
+    Columns: where it holds ("(total)": pooled over the strata); the thesis's
+    claim (``b < a`` with the compared values named, ``≈`` with the margin
+    for "no difference", ``≠`` for a difference of unknown direction, ``*``
+    where the thesis found it significant); both means, headed by the
+    compared values' names when every line compares the same pair; ``b - a``
+    and Hedges' g with 95% intervals; Welch p and its Holm adjustment; the
+    equivalence test's Holm-adjusted p; the verdict; the thesis's source;
+    after a noise sweep also the robustness (the share of noise models under
+    which the finding agrees, then each model's verdict: A agrees, D
+    disagrees, I inconclusive).
     """
     swept = any("robustness" in v for v in found)
     rows = []
@@ -294,12 +296,15 @@ def verdict_table(found: Sequence[Mapping[str, Any]]) -> str:
                 v["thesis"],
             ]
         )
+    pairs = {(str(v["a"]), str(v["b"])) for v in found}
+    (a_name, b_name), *others = sorted(pairs) if pairs else [("a", "b")]
+    named = not others  # one pair throughout: name its sides in the header
     header = [
         "metric",
         "where",
         "thesis",
-        "mean a",
-        "mean b",
+        f"mean {a_name}" if named else "mean a",
+        f"mean {b_name}" if named else "mean b",
         "b - a [95% CI]",
         "Hedges' g [95% CI]",
         "p (Welch)",

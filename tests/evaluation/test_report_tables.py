@@ -125,8 +125,8 @@ def test_verdict_table_names_where_each_line_holds() -> None:
     found[1]["significant"] = False
     numbers = "| 2 | 1.5 | -0.5 [-1.25, 0.25] | -0.8 | 0.25 | 0.5 |"
     assert verdict_table(found).splitlines() == [
-        "| metric | where | thesis | mean a | mean b | b - a [95% CI] | Hedges' g [95% CI] "
-        "| p (Welch) | p (Holm) | equivalence p (Holm) | verdict | source |",
+        "| metric | where | thesis | mean static | mean dynamic | b - a [95% CI] "
+        "| Hedges' g [95% CI] | p (Welch) | p (Holm) | equivalence p (Holm) | verdict | source |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
         f"| m | all | dynamic < static * {numbers} - | **agrees** | Fig. 5.9 |",
         f"| m | formation = triangle | dynamic > static {numbers} - | **agrees** | Fig. 5.9 |",
@@ -136,3 +136,10 @@ def test_verdict_table_names_where_each_line_holds() -> None:
         f"| m | course = turns, big_loss = 4 (total) | dynamic > static * {numbers} - "
         "| **agrees** | Fig. 5.9 |",
     ]
+
+
+def test_verdict_table_names_the_sides_only_when_one_pair_is_compared() -> None:
+    one = _verdict({}, {}, "lower")
+    other = {**one, "a": "Gavri", "b": "Poli"}
+    assert "| mean static | mean dynamic |" in verdict_table([one]).splitlines()[0]
+    assert "| mean a | mean b |" in verdict_table([one, other]).splitlines()[0]
