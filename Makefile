@@ -23,9 +23,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[viz,rl,distributed,dev,bench]"
 	touch $(STAMP)
 
-# A reduced evaluation: every experiment at 5 trials per condition (a few minutes).
+# A reduced evaluation: every experiment at 5 trials per condition, under each of the five
+# noise models of the pre-registered family (about 6 minutes).
 demo: install
-	$(BIN)/formation-env evaluate --experiment all --trials 5 --workers 2 --out $(RESULTS)
+	$(BIN)/formation-env evaluate --experiment all --trials 5 --workers 2 --sweep noise --out $(RESULTS)
 	@echo "reports: $(RESULTS)/*/report.md"
 
 lint: install
