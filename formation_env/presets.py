@@ -346,7 +346,7 @@ def _aibo_diamond() -> Scenario:
         ["aibo"] * 4,
         points,
         "Thesis Table 5.1, Figure 5.1-b: AIBO diamond, rhombus of side 400 mm tilted 20 deg "
-        "(coordinates of scenario-format.md); leader selected.",
+        "(the scenario format's reference coordinates); leader selected.",
         ["Gavri", "Ubu", "Poli", "Shayke"],
     )
 

@@ -8,7 +8,7 @@ without saying how. :func:`with_pan` makes such a variant: the robot gets a
 robot type of its own, a copy of its type with the pan table replaced.
 
 Two departures from the letter of the thesis, both forced by the scenario
-format (``scenario-format.md``):
+format (README, "Scenario format"):
 
 * Signs are mirrored. The thesis's positive angles are to the right (its
   Section 5.1 puts Gavri "20 degrees to the right of Shayke" and pans right
