@@ -97,7 +97,13 @@ from formation_env.baselines.messages import (
     SwitchEvent,
 )
 from formation_env.baselines.protocol_team import ReassignMemo
-from formation_env.baselines.robot_protocol import MOVING, WAITING, RobotProtocol, Team
+from formation_env.baselines.robot_protocol import (
+    MOVING,
+    TIMEOUT_VARIANTS,
+    WAITING,
+    RobotProtocol,
+    Team,
+)
 from formation_env.core.team import TeamControls
 from formation_env.envs import layout
 from formation_env.errors import ScenarioError
@@ -182,7 +188,7 @@ class SwitchingProtocol:
         coordinator = cfg.coordinator if cfg.coordinator is not None else env.leader
         self._team = Team(env, cfg, coordinator, self._memo)
         self._big_loss = cfg.big_loss if cfg.big_loss is not None else env.options.big_loss
-        timed = cfg.variant in ("static", "dynamic")
+        timed = cfg.variant in TIMEOUT_VARIANTS
         self._grace = self._big_loss if cfg.adoption and timed else 0
         graph = env.control_graph()
         table = ImpossibleMonitoringTable(
@@ -356,9 +362,8 @@ class SwitchingProtocol:
             fresh = robot.lost_at != now - 1
             robot.lost_at = now
             if robot.state == MOVING:
-                if robot.resumed_at == now or (
-                    robot.resumed_at >= 0 and now - robot.resumed_at <= grace
-                ):
+                # resumed this very step (grace 0), or within its grace after a wait
+                if robot.resumed_at >= 0 and now - robot.resumed_at <= grace:
                     continue
                 report = robot.lose
             elif fresh:

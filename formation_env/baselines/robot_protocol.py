@@ -33,10 +33,17 @@ from formation_env.graphs.switching import (
 )
 from formation_env.world.channel import Message
 
-__all__ = ["MOVING", "WAITING", "RobotProtocol", "Team"]  # Team: see protocol_team
+__all__ = [
+    "MOVING",
+    "TIMEOUT_VARIANTS",
+    "WAITING",
+    "RobotProtocol",
+    "Team",
+]  # Team: see protocol_team
 
 MOVING, WAITING = "moving", "waiting"
-_TIMEOUT_VARIANTS = ("static", "dynamic")
+TIMEOUT_VARIANTS = ("static", "dynamic")
+"""Variants synchronised by timers (Algorithm 7), not by acknowledgements."""
 _ORDERED_VARIANTS = ("dynamic-ack", "centralized")
 
 
@@ -125,7 +132,6 @@ class RobotProtocol:
                 self._on_ack(p)
         elif isinstance(p, Ready):
             if self.name in p.to:
-                # a report may come before this robot's own timer ends
                 # a report may come before this robot's own timer ends; epochs of the
                 # timeout variants drift apart under loss, so reports are matched by time
                 self._ready_at[p.sender] = self._team.step
@@ -150,7 +156,7 @@ class RobotProtocol:
         team.initiators.append(self.name)
         wait = Wait(self.epoch, self.name, edge, self._others)
         coordinator = variant == "centralized" and self.name == team.coordinator
-        if variant in _TIMEOUT_VARIANTS or coordinator:  # no acknowledgement awaited
+        if variant in TIMEOUT_VARIANTS or coordinator:  # no acknowledgement awaited
             team.env.broadcast(self.name, wait)
         elif variant == "dynamic-ack":
             self._reliable(("wait", self.epoch), wait, set(self._others))
@@ -195,7 +201,7 @@ class RobotProtocol:
         if self.timer is None:
             return
         waited = now - self.timer
-        if cfg.variant in _TIMEOUT_VARIANTS:
+        if cfg.variant in TIMEOUT_VARIANTS:
             if waited >= cfg.timeout:
                 self._switch(self.pending)
         elif cfg.variant == "dynamic-ack" and self._initiated is not None and not self._decided:
@@ -237,7 +243,7 @@ class RobotProtocol:
 
     def _on_wait(self, p: Wait) -> None:
         variant = self._team.config.variant
-        if variant in _TIMEOUT_VARIANTS:
+        if variant in TIMEOUT_VARIANTS:
             # a new switch supersedes the adoption the leader waited for
             self._holding, self._awaiting = False, set()
             self.pending.setdefault(p.sender, p.edge)
@@ -406,7 +412,7 @@ class RobotProtocol:
                 self._reliable(("applied", epoch), applied, followers)
         if variant == "centralized" and self.name != team.coordinator:
             self._send(Ack("graph", self.epoch, self.name, team.coordinator))
-        if variant in _TIMEOUT_VARIANTS and team.config.adoption:
+        if variant in TIMEOUT_VARIANTS and team.config.adoption:
             # The team moves on once the new graph is adopted (ProtocolConfig.adoption):
             # every robot reports holding it, the leader of the new graph waits for all.
             if g.leader == self.id:

@@ -54,6 +54,7 @@ colour and no rate, so any choice would be a guess fitted after the fact.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from formation_env.errors import ScenarioError
@@ -68,8 +69,8 @@ _NO_FADE = 1.5
 NOISE_MODELS: dict[str, DetectionModel | None] = {
     "default": None,
     "blob-bursts": _BLOB,
-    "blob-near": DetectionModel(base_probability=1.0, knee=0.3, falloff=0.3, miss_correlation=0.95),
-    "blob-independent": DetectionModel(base_probability=1.0, knee=0.6, falloff=0.3),
+    "blob-near": dataclasses.replace(_BLOB, knee=0.3),
+    "blob-independent": dataclasses.replace(_BLOB, miss_correlation=0.0),
     "view-edge": DetectionModel(
         base_probability=1.0, knee=_NO_FADE, miss_correlation=0.95, edge_width=math.radians(10)
     ),
