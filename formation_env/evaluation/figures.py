@@ -62,6 +62,13 @@ def save_figure(fig: Any, path: str | os.PathLike[str]) -> Path:
     return save_figure_file(fig, target, dpi=100, format=fmt)
 
 
+def _matching(
+    groups: Sequence[Mapping[str, Any]], filter: Mapping[str, Any] | None
+) -> list[Mapping[str, Any]]:
+    """The summary groups whose key has every ``(column, value)`` of ``filter``."""
+    return [g for g in groups if all(g["key"][c] == v for c, v in (filter or {}).items())]
+
+
 def _bar_data(
     summary: Mapping[str, Any],
     metric: str,
@@ -82,7 +89,7 @@ def _bar_data(
     for field, column in (("x", x), ("hue", hue), *(("filter", c) for c in filter or {})):
         if column is not None and column not in columns:
             raise ScenarioError(field, f"{column!r} is not a column of the summary {columns!r}")
-    chosen = [g for g in groups if all(g["key"][c] == v for c, v in (filter or {}).items())]
+    chosen = _matching(groups, filter)
     if not chosen:
         raise ScenarioError("filter", f"{dict(filter or {})!r} matches no group")
     categories = list(dict.fromkeys(None if x is None else g["key"][x] for g in chosen))
@@ -177,13 +184,8 @@ def bar_chart(
     ax.set_xlabel(x or "")
     ax.set_ylabel(ylabel or metric)
     ax.legend(title=hue, fontsize=8)
-    counts = sorted(
-        {
-            int(g["metrics"][metric]["n"])
-            for g in summary["groups"]
-            if metric in g["metrics"] and all(g["key"][c] == v for c, v in (filter or {}).items())
-        }
-    )
+    groups = _matching(summary["groups"], filter)
+    counts = sorted({int(g["metrics"][metric]["n"]) for g in groups if metric in g["metrics"]})
     n = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
     caption = f"bars: means; whiskers: 95% t intervals (clipped to the metric's range); n = {n}"
     ax.set_title(f"{title}\n{caption}" if title else caption, fontsize=9)

@@ -65,8 +65,6 @@ __all__ = [
 ALPHA = 0.05
 """Significance level of the verdicts (after Holm's adjustment)."""
 
-VERDICTS: tuple[str, ...] = ("agrees", "disagrees", "inconclusive", "no data")
-"""Every verdict :func:`decide` gives."""
 
 Row = Mapping[str, Any]
 

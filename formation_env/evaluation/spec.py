@@ -8,12 +8,12 @@ tests (:mod:`.report`); :class:`Bar` and :class:`FormationPlot` name figures
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
 from formation_env.errors import ScenarioError
+from formation_env.evaluation.stats import check_margin
 from formation_env.evaluation.trials import Trial
 
 __all__ = ["BETTER", "Bar", "Better", "Expectation", "Experiment", "FormationPlot"]
@@ -66,12 +66,8 @@ class Expectation:
     def __post_init__(self) -> None:
         if self.better not in BETTER:
             raise ScenarioError("better", f"expected one of {list(BETTER)}, got {self.better!r}")
-        if self.better == "same":
-            m = self.margin
-            if isinstance(m, bool) or not isinstance(m, int | float) or not 0 < m < math.inf:
-                raise ScenarioError(
-                    "margin", f"a 'same' finding needs a positive finite margin, got {m!r}"
-                )
+        if self.better == "same":  # a "no difference" finding is judged within its margin
+            check_margin(self.margin)
 
 
 @dataclass(frozen=True)

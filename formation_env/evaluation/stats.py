@@ -35,7 +35,17 @@ import numpy as np
 
 from formation_env.errors import ScenarioError
 
-__all__ = ["finite", "hedges_g", "holm", "mean_ci", "mean_difference", "tost", "welch"]
+__all__ = [
+    "check_margin",
+    "detectable_effect",
+    "finite",
+    "hedges_g",
+    "holm",
+    "mean_ci",
+    "mean_difference",
+    "tost",
+    "welch",
+]
 
 
 def _scipy_stats() -> Any:
@@ -211,6 +221,14 @@ def hedges_g(
     return j * d, j * low * scale, j * high * scale
 
 
+def check_margin(margin: object) -> None:
+    """Raise :class:`ScenarioError` (field ``margin``) unless it is a positive finite number."""
+    if isinstance(margin, bool) or not isinstance(margin, int | float):
+        raise ScenarioError("margin", f"expected a number, got {margin!r}")
+    if not (math.isfinite(margin) and margin > 0):
+        raise ScenarioError("margin", f"must be a positive finite number, got {margin!r}")
+
+
 def tost(a: Iterable[float | None], b: Iterable[float | None], margin: float) -> float:
     """p-value of Welch's two one-sided tests that ``mean(b) - mean(a)`` is within ``margin``.
 
@@ -234,10 +252,7 @@ def tost(a: Iterable[float | None], b: Iterable[float | None], margin: float) ->
     Raises:
         ScenarioError: ``margin`` is not a positive finite number.
     """
-    if isinstance(margin, bool) or not isinstance(margin, int | float):
-        raise ScenarioError("margin", f"expected a number, got {margin!r}")
-    if not (math.isfinite(margin) and margin > 0):
-        raise ScenarioError("margin", f"must be a positive finite number, got {margin!r}")
+    check_margin(margin)
     x, y = finite(a), finite(b)
     if x.size < 2 or y.size < 2:
         return math.nan

@@ -54,12 +54,13 @@ def add_robustness(
 ) -> None:
     """Give each entry of ``found`` its verdict under every model, and the share that agrees.
 
-    ``rows`` hold every model's rows (column ``noise``); each model's verdicts
-    are computed on its own rows, Holm-adjusted over its own table. An entry
-    whose finding has no data under a model counts as not agreeing there.
+    ``found`` are the verdicts of the first model's rows; ``rows`` hold every
+    model's rows (column ``noise``). Each other model's verdicts are computed
+    on its own rows, Holm-adjusted over its own table. An entry whose finding
+    has no data under a model counts as not agreeing there.
     """
-    per_model = {}
-    for model in models:
+    per_model = {models[0]: {_key(v): v for v in found}}
+    for model in models[1:]:
         judged = verdicts([r for r in rows if r.get("noise") == model], spec)
         per_model[model] = {_key(v): v for v in judged}
     for entry in found:
