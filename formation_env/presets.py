@@ -271,7 +271,13 @@ def _generate(kind: str, count: int, spacing: float, robot_type_name: str) -> Sc
     step = to_decimal(spacing, "spacing")
     if step <= 0:
         raise ScenarioError("spacing", f"must be positive, got {spacing!r}")
-    robot_type(robot_type_name)
+    body = robot_type(robot_type_name).radius
+    if step < 2 * body:  # neighbours are ``spacing`` apart in every shape
+        raise ScenarioError(
+            "spacing",
+            f"{spacing!r} mm is less than two {robot_type_name} radii ({2 * body} mm): "
+            "neighbouring bodies would overlap",
+        )
     points_of, shape = _SHAPES[kind]
     spacing_text = format_decimal(step)
     description = (

@@ -233,20 +233,27 @@ def test_generators_give_count_robots_at_spacing(kind: str, count: int, spacing:
 
 
 def test_generator_shapes() -> None:
-    line = points(GENERATORS["line"](3, spacing=100))
-    assert line == [(0.0, 100.0), (0.0, 0.0), (0.0, -100.0)]
-    column = points(GENERATORS["column"](3, spacing=100))
-    assert column == [(0.0, 0.0), (-100.0, 0.0), (-200.0, 0.0)]
-    grid = points(GENERATORS["grid"](5, spacing=100))
-    assert grid == [(0.0, 100.0), (0.0, 0.0), (0.0, -100.0), (-100.0, 100.0), (-100.0, 0.0)]
-    wedge = points(GENERATORS["wedge"](5, spacing=100))
+    line = points(GENERATORS["line"](3, spacing=200))
+    assert line == [(0.0, 200.0), (0.0, 0.0), (0.0, -200.0)]
+    column = points(GENERATORS["column"](3, spacing=200))
+    assert column == [(0.0, 0.0), (-200.0, 0.0), (-400.0, 0.0)]
+    grid = points(GENERATORS["grid"](5, spacing=200))
+    assert grid == [(0.0, 200.0), (0.0, 0.0), (0.0, -200.0), (-200.0, 200.0), (-200.0, 0.0)]
+    wedge = points(GENERATORS["wedge"](5, spacing=200))
     assert wedge[0] == (0.0, 0.0)
     assert wedge[1][1] > 0 > wedge[2][1] and wedge[1][0] == wedge[2][0] < 0
     assert wedge[3][1] > wedge[1][1] and wedge[4][1] < wedge[2][1]
-    diamond = points(GENERATORS["diamond"](9, spacing=100))
+    diamond = points(GENERATORS["diamond"](9, spacing=200))
     assert diamond[0] == (0.0, 0.0)
-    assert sorted(x for x, _ in diamond)[0] == pytest.approx(-2 * 100 * math.sqrt(2), abs=0.01)
-    assert [y for _, y in diamond[1:3]] == pytest.approx([70.71, -70.71])
+    assert sorted(x for x, _ in diamond)[0] == pytest.approx(-2 * 200 * math.sqrt(2), abs=0.01)
+    assert [y for _, y in diamond[1:3]] == pytest.approx([141.42, -141.42])
+
+
+@pytest.mark.parametrize("kind", sorted(GENERATORS))
+def test_generators_reject_a_spacing_that_overlaps_bodies(kind) -> None:
+    GENERATORS[kind](9, spacing=200)  # type4 bodies (radius 100 mm) touch: fine
+    with pytest.raises(ScenarioError, match=r"^spacing: 199.9 mm is less than two type4 radii"):
+        GENERATORS[kind](9, spacing=199.9)
 
 
 def test_generated_preset_names() -> None:
