@@ -20,6 +20,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from fractions import Fraction
+from numbers import Integral
 
 from formation_env.errors import ScenarioError
 from formation_env.frozen import FrozenMapping
@@ -108,22 +109,39 @@ class ImpossibleMonitoringTable:
     weight_map: WeightMap = field(default=inverse_complement, compare=False)
 
     def __post_init__(self) -> None:
+        entries: dict[Key, Fraction] = {}
         for key, value in self.entries.items():
             if not 0 <= value <= 1:
                 raise ScenarioError(f"entries[{key}]", f"must be in [0, 1], got {value}")
-        object.__setattr__(self, "entries", FrozenMapping(dict(self.entries)))
+            entries[_check_key(key, f"entries[{key!r}]")] = value
+        object.__setattr__(self, "entries", FrozenMapping(entries))
 
     def entry(self, robot: int, target: int, sensor: int) -> Fraction:
-        """The entry of ``<robot, target, sensor>`` (0 when never lost)."""
-        return self.entries.get((robot, target, sensor), Fraction(0))
+        """The entry of ``<robot, target, sensor>`` (0 when never lost).
+
+        Raises:
+            ScenarioError: An argument is not a whole number >= 0 (see :meth:`record_loss`).
+        """
+        return self.entries.get(_check_key((robot, target, sensor)), Fraction(0))
 
     def record_loss(self, robot: int, target: int, sensor: int) -> ImpossibleMonitoringTable:
-        """A table in which ``<robot, target, sensor>`` has grown by one loss."""
-        new = Fraction(self.update(self.entry(robot, target, sensor)))
+        """A table in which ``<robot, target, sensor>`` has grown by one loss.
+
+        The table takes ids only (robot ids, and the sensor's position in its
+        robot type), because it does not know the scenario: get them with
+        ``multigraph.names.index(name)``. A name is rejected rather than
+        stored, since :func:`reassign_targets` would never look it up.
+
+        Raises:
+            ScenarioError: An argument is not a whole number >= 0 (field
+                ``robot``, ``target`` or ``sensor``), or the update left [0, 1].
+        """
+        key = _check_key((robot, target, sensor))
+        new = Fraction(self.update(self.entry(*key)))
         if not 0 <= new <= 1:
             raise ScenarioError("update", f"the table update must stay in [0, 1], got {new}")
         entries = dict(self.entries)
-        entries[(robot, target, sensor)] = new
+        entries[key] = new
         return ImpossibleMonitoringTable(entries, self.update, self.weight_map)
 
     def apply(
@@ -133,12 +151,37 @@ class ImpossibleMonitoringTable:
         wanted = None if robots is None else set(robots)
         changes: dict[Key, Fraction | None] = {}
         for (i, j, k), value in self.entries.items():
+            if max(i, j) >= multigraph.num_robots:
+                raise ScenarioError(
+                    f"entries[{(i, j, k)!r}]",
+                    f"robot id {max(i, j)} is out of range 0..{multigraph.num_robots - 1}",
+                )
             if value == 0 or (wanted is not None and i not in wanted):
                 continue
             e = multigraph.find_edge(i, j, k)
             if e is not None:
                 changes[(i, j, k)] = self.weight_map(multigraph.edge_weight(e), value)
         return multigraph.reweighted(changes)
+
+
+def _check_key(key: object, field: str | None = None) -> Key:
+    """``key`` as three ``int`` ids ``(robot, target, sensor)``, or an error naming the bad one."""
+    if not isinstance(key, tuple) or len(key) != 3:
+        raise ScenarioError(field or "key", f"expected (robot, target, sensor) ids, got {key!r}")
+    for name, value in zip(("robot", "target", "sensor"), key, strict=True):
+        if isinstance(value, bool) or not isinstance(value, Integral) or value < 0:
+            hint = ""
+            if isinstance(value, str):
+                hint = (
+                    "; the table takes sensor positions (the index in the robot type's sensors)"
+                    if name == "sensor"
+                    else f"; the table takes ids: multigraph.names.index({value!r})"
+                )
+            raise ScenarioError(
+                field or name, f"{name} must be a whole number >= 0, got {value!r}{hint}"
+            )
+    robot, target, sensor = (int(v) for v in key)
+    return robot, target, sensor
 
 
 def reassign_targets(
@@ -170,7 +213,7 @@ def reassign_targets(
     lost = {resolve_robot(old, r, "robots") for r in robots}
     kept: dict[int, tuple[int, int, int]] = {}
     for v, (u, k, w) in enumerate(
-        zip(control_graph.target, control_graph.sensor, control_graph.weight, strict=True)
+        zip(control_graph.target, control_graph.sensor, control_graph.weight_units, strict=True)
     ):
         if u is None or k is None or w is None:
             continue
@@ -182,7 +225,7 @@ def reassign_targets(
     affected = affected_set(control_graph, lost)
     combined = [UNREACHABLE] * n
     for v in range(n):
-        cost, hops = control_graph.path_cost[v], control_graph.hops[v]
+        cost, hops = control_graph.path_cost_units[v], control_graph.hops[v]
         if v in affected:
             continue
         if cost is None or hops is None:

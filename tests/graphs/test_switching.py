@@ -226,3 +226,39 @@ def test_incremental_reassignment_equals_full_recomputation(scenario, data):
     reported = lost if data.draw(st.booleans()) else []
     incremental = reassign_targets(mg, graph, reported, table)
     assert _same(incremental, full)
+
+
+@pytest.mark.parametrize(
+    ("args", "field", "fragment"),
+    [
+        (("Shayke", "Gavri", 0), "robot", "names.index('Shayke')"),
+        ((3, "Gavri", 0), "target", "names.index('Gavri')"),
+        ((3, 0, "head"), "sensor", "sensor positions"),
+        ((3, 0, -1), "sensor", "-1"),
+        ((3.0, 0, 0), "robot", "3.0"),
+        ((True, 0, 0), "robot", "True"),
+    ],
+)
+def test_table_rejects_names_and_non_ids(args, field, fragment):
+    table = ImpossibleMonitoringTable()
+    for call in (table.record_loss, table.entry):
+        with pytest.raises(ScenarioError) as info:
+            call(*args)
+        assert info.value.field == field
+        assert fragment in str(info.value)
+    with pytest.raises(ScenarioError, match=r"^entries\["):
+        ImpossibleMonitoringTable({args: Fraction(1, 4)})
+
+
+def test_table_ids_from_numpy_count_as_the_same_edge():
+    import numpy as np
+
+    table = ImpossibleMonitoringTable().record_loss(np.int64(3), np.int32(0), np.intp(0))
+    assert table.entry(3, 0, 0) == Fraction(1, 4)
+    assert all(type(i) is int for key in table.entries for i in key)
+
+
+def test_table_with_an_id_beyond_the_scenario_is_an_error():
+    mg = monitoring_multigraph(preset("aibo-diamond"))
+    with pytest.raises(ScenarioError, match=r"entries\[\(9, 0, 0\)\]: robot id 9 is out of range"):
+        ImpossibleMonitoringTable().record_loss(9, 0, 0).apply(mg)
