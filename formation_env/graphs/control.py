@@ -74,9 +74,12 @@ class ControlGraph:
         objective: ``individual``, ``social`` or ``given`` (chosen by someone else).
         target: Target id per robot (``None`` for the leader or a follower without an edge).
         sensor: Sensor position per robot (``None`` likewise).
-        weight: Edge weight numerators per robot (units of ``1 / multigraph.scale``).
-        path_cost: Weight numerator of the path to the leader (``None`` when it
-            does not reach the leader).
+        weight_units: Edge weight numerators per robot, integers in units of
+            ``1 / multigraph.scale`` (exact integer arithmetic; :attr:`weight`
+            gives the weights themselves).
+        path_cost_units: Numerator of each robot's path cost to the leader, in
+            the same units (``None`` when it does not reach the leader;
+            :attr:`path_cost` gives the costs).
         hops: Hops to the leader (``None`` when it does not reach the leader).
         problems: Why the graph is not legal (empty when it is).
     """
@@ -86,10 +89,31 @@ class ControlGraph:
     objective: str
     target: tuple[int | None, ...]
     sensor: tuple[int | None, ...]
-    weight: tuple[int | None, ...]
-    path_cost: tuple[int | None, ...]
+    weight_units: tuple[int | None, ...]
+    path_cost_units: tuple[int | None, ...]
     hops: tuple[int | None, ...]
     problems: tuple[str, ...] = ()
+
+    def __repr__(self) -> str:
+        """A one-line summary; the scenario is in ``multigraph.scenario``."""
+        return (
+            f"ControlGraph(scenario={self.multigraph.scenario.name!r}, "
+            f"leader={self.leader_name!r}, objective={self.objective!r}, "
+            f"edges={sum(u is not None for u in self.target)}, "
+            f"total_cost={self.total_cost}, legal={self.legal})"
+        )
+
+    @property
+    def weight(self) -> tuple[Fraction | None, ...]:
+        """Exact weight of each robot's chosen edge (``None`` for the leader or no edge)."""
+        scale = self.multigraph.scale
+        return tuple(None if w is None else Fraction(w, scale) for w in self.weight_units)
+
+    @property
+    def path_cost(self) -> tuple[Fraction | None, ...]:
+        """Exact cost of each robot's path to the leader (0 for the leader, ``None`` if none)."""
+        scale = self.multigraph.scale
+        return tuple(None if c is None else Fraction(c, scale) for c in self.path_cost_units)
 
     @property
     def legal(self) -> bool:
@@ -104,18 +128,20 @@ class ControlGraph:
     @property
     def total_cost(self) -> Fraction:
         """Sum of path costs (``individual``, ``given``) or of edge weights (``social``)."""
-        values = self.weight if self.objective == "social" else self.path_cost
+        values = self.weight_units if self.objective == "social" else self.path_cost_units
         return Fraction(sum(v for v in values if v is not None), self.multigraph.scale)
 
     @property
     def edge_weight_sum(self) -> Fraction:
         """Sum of the chosen edges' weights (the social cost)."""
-        return Fraction(sum(v for v in self.weight if v is not None), self.multigraph.scale)
+        return Fraction(sum(v for v in self.weight_units if v is not None), self.multigraph.scale)
 
     @property
     def path_cost_sum(self) -> Fraction:
         """Sum of the followers' path costs (the individual cost, Algorithm 6)."""
-        return Fraction(sum(v for v in self.path_cost if v is not None), self.multigraph.scale)
+        return Fraction(
+            sum(v for v in self.path_cost_units if v is not None), self.multigraph.scale
+        )
 
     def followers_of(self, robot: int) -> list[int]:
         """Ids of the robots that follow ``robot`` directly."""
@@ -127,7 +153,8 @@ class ControlGraph:
         names, pos, scale = mg.names, mg.geometry.positions, mg.scale
         result = []
         for v, u in enumerate(self.target):
-            k, w, c, h = self.sensor[v], self.weight[v], self.path_cost[v], self.hops[v]
+            k, w, c = self.sensor[v], self.weight_units[v], self.path_cost_units[v]
+            h = self.hops[v]
             if u is None or k is None or w is None:
                 continue
             dx, dy = pos[u] - pos[v]
@@ -212,8 +239,8 @@ def _assemble(
         objective=objective,
         target=tuple(chosen[v][0] if v in chosen else None for v in range(n)),
         sensor=tuple(chosen[v][1] if v in chosen else None for v in range(n)),
-        weight=tuple(chosen[v][2] if v in chosen else None for v in range(n)),
-        path_cost=tuple(path),
+        weight_units=tuple(chosen[v][2] if v in chosen else None for v in range(n)),
+        path_cost_units=tuple(path),
         hops=tuple(hops),
         problems=tuple(issues),
     )
@@ -286,8 +313,9 @@ def evaluate_control_graph(
         leader: Leader id or name.
 
     Returns:
-        The control graph with per-robot path costs and hops; ``problems`` lists
-        why it is not legal (a missing or extra edge, an edge that is not in the
+        The control graph with per-robot exact path costs (:class:`~fractions.Fraction`,
+        as :attr:`ControlGraph.path_cost`) and hops; ``problems`` lists why it
+        is not legal (a missing or extra edge, an edge that is not in the
         multi-graph, a cycle). Path costs are ``None`` for robots that never
         reach the leader.
     """

@@ -320,7 +320,7 @@ def draw_control_graph(
         what = "all sensors' coverage" if all_sensors else "coverage of the sensor used"
         extra.append(Patch(fc="none", ec="0.4", ls="--", label=what))
     _draw_robots(ax, mg, cg.leader, labels)
-    for v, (u, k, w) in enumerate(zip(cg.target, cg.sensor, cg.weight, strict=True)):
+    for v, (u, k, w) in enumerate(zip(cg.target, cg.sensor, cg.weight_units, strict=True)):
         if u is not None and k is not None and w is not None:
             text = f"{mg.sensor_name(v, k)} {format_weight(Fraction(w, mg.scale))}"
             _arrow(ax, mg, v, u, _CONTROL_STYLE, text if labels else None)

@@ -81,6 +81,13 @@ class MonitoringMultigraph:
     scale: int
     geometry: FormationGeometry
 
+    def __repr__(self) -> str:
+        """A one-line summary; the scenario is in :attr:`scenario`."""
+        return (
+            f"MonitoringMultigraph(scenario={self.scenario.name!r}, "
+            f"robots={self.num_robots}, edges={self.num_edges})"
+        )
+
     @property
     def num_robots(self) -> int:
         """Number of robots (vertices)."""

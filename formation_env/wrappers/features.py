@@ -81,7 +81,7 @@ def observe(p: Reassignment, robot: int | None = None) -> npt.NDArray[np.float32
         if now is not None:
             w = float(g.edge_weight(now))
             row[FEATURE_INDEX["weight"]] = w
-            cost = graph.path_cost[u]
+            cost = graph.path_cost_units[u]
             row[FEATURE_INDEX["path_cost"]] = w + (float(cost) * unit if cost is not None else 1e3)
             hops = graph.hops[u]
             row[FEATURE_INDEX["hops"]] = (hops if hops is not None else p.n) + 1

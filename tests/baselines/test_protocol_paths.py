@@ -173,7 +173,7 @@ def test_centralized_robots_hold_the_coordinators_graph_costs_and_table_whole() 
     target, sensor = chief.graph.target[3], chief.graph.sensor[3]
     assert target is not None and sensor is not None
     assert chief.table.entry(3, target, sensor) > 0  # Shayke's edge costs more than its base
-    assert chief.graph.weight[3] != mg.weight[mg.find_edge(3, target, sensor)]
+    assert chief.graph.weight_units[3] != mg.weight[mg.find_edge(3, target, sensor)]
     weights = np.asarray(chief.table.apply(mg).weight)
     for robot in protocol.robots.values():
         assert _costs(robot) == _costs(chief), robot.name

@@ -52,7 +52,7 @@ def test_individually_optimal_and_tie_breaks_against_brute_force(scenario):
         assert graph.legal
         assert labels(mg, leader) == expected
         for v in range(mg.num_robots):
-            assert (Fraction(graph.path_cost[v], mg.scale), graph.hops[v]) == expected[v]
+            assert (graph.path_cost[v], graph.hops[v]) == expected[v]
             if v == leader:
                 assert graph.target[v] is None
                 continue
@@ -497,3 +497,30 @@ def test_has_cycle_matches_networkx(raw: list[int]) -> None:
     graph.add_edges_from((v, t) for v, t in enumerate(target) if t >= 0)
     assert has_cycle(target) == (not nx.is_directed_acyclic_graph(graph))
     assert has_cycle([None if t < 0 else t for t in target]) == has_cycle(target)
+
+
+def test_path_costs_and_weights_are_exact_decimals_as_the_readme_shows():
+    from formation_env.presets import preset
+
+    mg = monitoring_multigraph(preset("aibo-diamond"))
+    chain = evaluate_control_graph(
+        mg,
+        {"Shayke": ("Ubu", "head"), "Ubu": ("Gavri", "head"), "Poli": ("Gavri", "head")},
+        leader="Gavri",
+    )
+    tenth = Fraction(1, 10)
+    assert chain.path_cost == (0, 11 * tenth, 11 * tenth, 22 * tenth)
+    assert chain.weight == (None, 11 * tenth, 11 * tenth, 11 * tenth)
+    assert all(type(c) is Fraction for c in chain.path_cost)
+    assert chain.total_cost == sum(chain.path_cost) == Fraction(44, 10)
+    assert [Fraction(c, mg.scale) for c in chain.path_cost_units] == list(chain.path_cost)
+
+
+def test_control_graph_repr_is_one_short_line():
+    from formation_env.presets import preset
+
+    graph = control_graph(monitoring_multigraph(preset("stairs-9-mixed")))
+    text = repr(graph)
+    assert "\n" not in text and len(text) < 160
+    assert text.startswith("ControlGraph(scenario='stairs-9-mixed', leader=")
+    assert f"edges=8, total_cost={graph.total_cost}, legal=True" in text

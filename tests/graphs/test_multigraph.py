@@ -189,3 +189,13 @@ def test_networkx_export_keeps_sensors_and_exact_weights():
     assert graph.number_of_edges() == mg.num_edges
     assert graph["Shayke"]["Gavri"]["head"]["weight"] == Fraction(11, 10)
     assert graph.nodes["Shayke"]["pos"] == (0.0, 0.0)
+
+
+def test_multigraph_repr_is_one_short_line():
+    from formation_env.presets import preset
+
+    mg = monitoring_multigraph(preset("square-8-mixed"))
+    assert (
+        repr(mg)
+        == f"MonitoringMultigraph(scenario='square-8-mixed', robots=8, edges={mg.num_edges})"
+    )
