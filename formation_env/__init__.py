@@ -15,7 +15,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from formation_env.errors import FormationEnvError, NoLegalControlGraphError, ScenarioError
+from formation_env.errors import (
+    FormationEnvError,
+    NoLegalControlGraphError,
+    ResetNeededError,
+    ScenarioError,
+    UnknownAgentError,
+)
 from formation_env.graphs import (
     ControlGraph,
     ImpossibleMonitoringTable,
@@ -72,12 +78,14 @@ __all__ = [
     "ImpossibleMonitoringTable",
     "MonitoringMultigraph",
     "NoLegalControlGraphError",
+    "ResetNeededError",
     "Robot",
     "RobotType",
     "Scenario",
     "ScenarioError",
     "Sensor",
     "SensorTable",
+    "UnknownAgentError",
     "__version__",
     "affected_set",
     "control_graph",

@@ -21,7 +21,7 @@ import numpy as np
 from formation_env.core.teams import TeamBatch
 from formation_env.envs.control_state import ControlState
 from formation_env.envs.options import EnvOptions
-from formation_env.errors import ScenarioError
+from formation_env.errors import ResetNeededError, ScenarioError
 from formation_env.graphs.control import ControlGraph
 from formation_env.graphs.multigraph import MonitoringMultigraph
 from formation_env.world.channel import Message
@@ -172,7 +172,7 @@ class TeamControls:
 
     def _require_reset(self, what: str) -> None:
         if not self._core.started:
-            raise ScenarioError(what, "call reset() first")
+            raise ResetNeededError(what, "call reset() first")
 
 
 class TeamView(TeamControls):

@@ -46,17 +46,21 @@ def parallel_env(
 
 
 def raw_env(**kwargs: Any) -> Any:
-    """The AEC form without wrappers (PettingZoo's ``raw_env`` convention)."""
-    from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+    """The AEC form without wrappers (PettingZoo's ``raw_env`` convention).
 
-    return parallel_to_aec_wrapper(parallel_env(**kwargs))
+    A :class:`~formation_env.envs.aec.FormationAEC`: each action is checked
+    at its agent's own ``step``.
+    """
+    from formation_env.envs.aec import FormationAEC
+
+    return FormationAEC(parallel_env(**kwargs))
 
 
 def env(**kwargs: Any) -> Any:
     """The AEC form of ``formation_v0``, with PettingZoo's order-enforcing checks."""
-    from pettingzoo.utils.conversions import parallel_to_aec
+    from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
-    return parallel_to_aec(parallel_env(**kwargs))
+    return OrderEnforcingWrapper(raw_env(**kwargs))
 
 
 def __getattr__(name: str) -> Any:

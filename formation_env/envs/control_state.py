@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.envs import layout
-from formation_env.errors import ScenarioError
+from formation_env.errors import ScenarioError, UnknownAgentError
 from formation_env.graphs.control import ControlGraph, evaluate_control_graph, has_cycle
 from formation_env.graphs.multigraph import MonitoringMultigraph
 from formation_env.world.sensing import SensorGeometry
@@ -80,7 +80,7 @@ class ControlState:
     def agent_id(self, name: Any, field: str) -> int:
         """Id of the robot called ``name``; raises naming ``field`` when there is none."""
         if name not in self.index:
-            raise ScenarioError(field, f"unknown agent {name!r}; agents are {self.names}")
+            raise UnknownAgentError(field, f"unknown agent {name!r}; agents are {self.names}")
         return self.index[name]
 
     def set_target(self, v: int, u: int, sensor: str | int | None) -> bool:

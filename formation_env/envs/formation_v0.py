@@ -15,7 +15,22 @@ it starts as the scenario's optimal graph and is read and changed through
 each follower's desired separation and bearing come from its current edge.
 
 Action (per agent): ``Box(-1, 1, (3,))``, scaled to the robot type's limits:
-forward speed, turn rate, pan rate of the active sensor.
+forward speed, turn rate, pan rate of the active sensor. Every live agent
+acts at every step, except the leader, which may be left out (it then holds
+its pan): unless ``leader_agent=True`` its forward speed and turn rate come
+from its path follower and are neither used nor checked. Values up to 1e-6
+outside [-1, 1] (float32 rounding of a squashed or clipped Gaussian policy)
+are clipped to the box, as Stable-Baselines3 clips to the action space; a
+value further out, NaN or infinite, an action of another shape, a missing
+or an unknown agent raise :class:`~formation_env.errors.ScenarioError`
+naming the agent and the index (see :mod:`formation_env.envs.actions`). The
+AEC form checks each action at its own agent's ``step``.
+
+Misuse: ``state()``, ``render()``, ``snapshot()``, ``step()`` and the channel
+and leader controls before ``reset()`` (or ``step()`` after the episode ended)
+raise :class:`~formation_env.errors.ResetNeededError`, which is Gymnasium's
+``ResetNeeded``; an unknown agent name raises
+:class:`~formation_env.errors.UnknownAgentError`, a ``KeyError`` listing the agents.
 
 Observation (per agent): ``Box`` of 22 float32 values.
 
@@ -34,6 +49,13 @@ with obstacles and walls, see :mod:`formation_env.core.events`).
 
 Version History:
     * v0: initial release.
+    * v0, issue 14 (no change to the dynamics; episodes with valid actions
+      are unchanged, bit for bit): missing actions are an error instead of
+      zeros; values within 1e-6 outside [-1, 1] are clipped instead of
+      rejected; the leader's ignored forward speed and turn rate are not
+      checked; the AEC form reports a bad action at its own agent; misuse
+      before ``reset()`` raises ``ResetNeededError``, an unknown agent
+      ``UnknownAgentError``; ``reset`` warns about (and ignores) option keys.
 """
 
 from __future__ import annotations
@@ -43,6 +65,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar
 
+import gymnasium
 import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
@@ -52,11 +75,11 @@ from formation_env.core.observe import observations, states
 from formation_env.core.team import TeamControls
 from formation_env.core.teams import TeamBatch
 from formation_env.envs import layout
+from formation_env.envs.actions import check_action, commands
 from formation_env.envs.metrics import StepMetrics, step_infos
 from formation_env.envs.options import EnvOptions, resolve_options
 from formation_env.envs.snapshot import Snapshot
-from formation_env.errors import ScenarioError
-from formation_env.kernels.drive import in_unit_box
+from formation_env.errors import ResetNeededError, ScenarioError, UnknownAgentError
 from formation_env.scenario import Scenario
 from formation_env.world.sensing import DETECTED
 
@@ -118,12 +141,43 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
 
     # ----------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> spaces.Box:
-        """The observation space of ``agent`` (the same for every agent)."""
-        return self.observation_spaces[agent]
+        """The observation space of ``agent`` (the same for every agent).
+
+        Raises:
+            UnknownAgentError: No such agent (a :class:`KeyError`, listing the agents).
+        """
+        return self.observation_spaces[self._known(agent)]
 
     def action_space(self, agent: str) -> spaces.Box:
-        """The action space of ``agent``: forward speed, turn rate, pan rate in [-1, 1]."""
-        return self.action_spaces[agent]
+        """The action space of ``agent``: forward speed, turn rate, pan rate in [-1, 1].
+
+        Raises:
+            UnknownAgentError: No such agent (a :class:`KeyError`, listing the agents).
+        """
+        return self.action_spaces[self._known(agent)]
+
+    def check_action(self, agent: str, action: Any) -> np.ndarray:
+        """``agent``'s action as :meth:`step` takes it: float64, clipped to [-1, 1].
+
+        What the AEC form calls at each agent's own turn, so that a bad action
+        is reported there. Values up to 1e-6 outside [-1, 1] are clipped; the
+        leader's forward speed and turn rate are not checked (they are ignored
+        unless ``leader_agent=True``).
+
+        Raises:
+            UnknownAgentError: No such agent.
+            ScenarioError: Not three numbers, or a value that is not finite or
+                lies further outside [-1, 1] (naming agent, index and value).
+        """
+        drives = self._index[self._known(agent)] != self._undriven()
+        return check_action(agent, action, drives=drives)
+
+    def _known(self, agent: str) -> str:
+        if agent not in self._index:
+            raise UnknownAgentError(
+                "agent", f"unknown agent {agent!r}; agents are {self.possible_agents}"
+            )
+        return agent
 
     @property
     def np_random(self) -> np.random.Generator:
@@ -141,9 +195,22 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
         """Start an episode; the same ``seed`` gives the same episode, bit for bit.
 
         Every episode starts from the scenario's optimal control graph, the
-        leader at the origin facing +x. ``options`` is accepted for the
-        PettingZoo signature and not used yet.
+        leader at the origin facing +x. ``options`` is there for the
+        PettingZoo signature and takes no keys: the env's options are given
+        when it is built. Keys are ignored with a warning, not rejected,
+        because PettingZoo's API tests pass made-up ones.
+
+        Raises:
+            ScenarioError: ``seed`` is not ``None`` or a whole number >= 0
+                (field ``seed``), or ``options`` is not a mapping (field ``options``).
         """
+        if options is not None and not isinstance(options, Mapping):
+            raise ScenarioError("options", f"expected a mapping or None, got {options!r}")
+        if options:
+            gymnasium.logger.warn(
+                f"reset() takes no options, ignoring {sorted(map(str, options))}; "
+                "pass the env's options when building it"
+            )
         self._core.reset([seed])
         self.agents = list(self.possible_agents)
         self._trail = self._new_trail()
@@ -163,9 +230,15 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
         dict[str, bool],
         dict[str, dict[str, Any]],
     ]:
-        """Advance one step of ``dt`` seconds with every agent's action."""
+        """Advance one step of ``dt`` seconds with every agent's action.
+
+        Raises:
+            ResetNeededError: Before the first :meth:`reset`, or after the episode ended.
+            ScenarioError: An action is missing, unknown or bad (see the module docstring).
+        """
         if not self.agents:
-            raise ScenarioError("step", "the episode is over; call reset()")
+            self._require_reset("step")
+            raise ResetNeededError("step", "the episode is over; call reset()")
         core = self._core
         core._advance(self._commands(actions)[None])
         metrics = core.metrics.team(0)
@@ -197,12 +270,15 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
 
     # ---------------------------------------------------------------- render
     def render(self) -> np.ndarray | None:
-        """Draw the world (pygame, imported on first use)."""
-        if self.render_mode is None:
-            import gymnasium
+        """Draw the world (pygame, imported on first use).
 
+        Raises:
+            ResetNeededError: Before the first :meth:`reset`.
+        """
+        if self.render_mode is None:
             gymnasium.logger.warn("render() called without a render_mode; pass render_mode=...")
             return None
+        self._require_reset("render")
         if self._renderer is None:
             from formation_env.envs.rendering import Renderer
 
@@ -267,41 +343,12 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
         return [a in faulty for a in self.possible_agents]
 
     def _commands(self, actions: Mapping[str, Any]) -> FloatArray:
-        """Actions as an ``(N, 3)`` array; agents without an action stand still."""
-        unknown = actions.keys() - self._index.keys()
-        if unknown:
-            name = sorted(map(str, unknown))[0]
-            raise ScenarioError(
-                "actions", f"unknown agent {name!r}; agents are {self.possible_agents}"
-            )
-        if len(actions) == len(self.possible_agents):
-            try:  # the usual case: every agent acts, each with 3 numbers
-                command = np.array([actions[a] for a in self.possible_agents], dtype=np.float64)
-            except (ValueError, TypeError):
-                pass  # reported below, naming the agent
-            else:
-                if command.shape == (len(self.possible_agents), 3) and in_unit_box(command):
-                    return command
-        command = np.zeros((len(self.possible_agents), 3))
-        try:
-            for agent, action in actions.items():
-                command[self._index[agent]] = action
-        except (ValueError, TypeError):
-            pass  # reported below, naming the agent
-        else:
-            if np.isfinite(command).all() and (np.abs(command) <= 1.0).all():
-                return command
-        for agent, action in actions.items():
-            value = np.asarray(action, dtype=np.float64)
-            if value.shape != (3,):
-                raise ScenarioError(
-                    f"actions[{agent!r}]", f"expected shape (3,), got {value.shape}"
-                )
-            if not np.all(np.isfinite(value)) or np.any(np.abs(value) > 1.0):
-                raise ScenarioError(
-                    f"actions[{agent!r}]", f"must lie in [-1, 1], got {value.tolist()}"
-                )
-        raise AssertionError("unreachable: some action was invalid")  # pragma: no cover
+        """The step's actions as an ``(N, 3)`` array (see :mod:`formation_env.envs.actions`)."""
+        return commands(actions, self.agents, self._index, self._undriven())
+
+    def _undriven(self) -> int:
+        """Id of the robot whose forward speed and turn rate are ignored (the leader), or -1."""
+        return -1 if self.options.leader_agent else int(self._core.graphs.leader[0])
 
     def _observations(self) -> dict[str, np.ndarray]:
         out = observations(self._core)[0]

@@ -12,7 +12,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -89,6 +89,16 @@ class EnvOptions:
     render_height: int = 480
     trail_length: int = 60
 
+    def __repr__(self) -> str:
+        """Every field, the scenario and the course by name (they are long)."""
+        shown = [f"scenario={self.scenario.name!r}", f"course={self.course.name!r}"]
+        shown += [
+            f"{f.name}={getattr(self, f.name)!r}"
+            for f in dataclasses.fields(self)
+            if f.name not in ("scenario", "course")
+        ]
+        return f"EnvOptions({', '.join(shown)})"
+
     @property
     def segments(self) -> npt.NDArray[np.float64]:
         """Obstacle boundaries as ``(S, 2, 2)`` segments, m (they block sight lines)."""
@@ -122,11 +132,11 @@ def _course(spec: Any, scenario: Scenario) -> Course:
     if isinstance(spec, Course | str):
         return course(spec)
     if isinstance(spec, Mapping):
-        try:
-            return Course(**spec)
-        except TypeError as error:
-            raise ScenarioError("course", str(error)) from None
+        return _build(Course, spec, "course")
     raise ScenarioError("course", f"expected a course name, a Course or a mapping, got {spec!r}")
+
+
+T = TypeVar("T")
 
 
 def _int(name: str, value: Any, low: int) -> int:
@@ -184,15 +194,34 @@ def _faults(scenario: Scenario, spec: Any) -> tuple[Fault, ...]:
     result = []
     for k, fault in enumerate(spec):
         if isinstance(fault, Mapping):
-            try:
-                fault = Fault(**fault)
-            except TypeError as error:
-                raise ScenarioError(f"faults[{k}]", str(error)) from None
+            fault = _build(Fault, fault, f"faults[{k}]")
         if not isinstance(fault, Fault):
             raise ScenarioError(f"faults[{k}]", f"expected a Fault, got {fault!r}")
         scenario.formation.index(fault.robot, f"faults[{k}].robot")
         result.append(fault)
     return tuple(result)
+
+
+def _build(kind: type[T], spec: Mapping[str, Any], field: str) -> T:
+    """``kind(**spec)``, with an unknown or missing key, or a bad value, reported at ``field``.
+
+    The classes name their own fields generically (``fault.kind``); the error
+    is re-raised with the option's path (``faults[2].kind``).
+    """
+    names = {f.name for f in dataclasses.fields(kind)}  # type: ignore[arg-type]
+    unknown = sorted(map(str, spec.keys() - names))
+    if unknown:
+        raise ScenarioError(
+            f"{field}.{unknown[0]}", f"unknown key; {kind.__name__} has {sorted(names)}"
+        )
+    try:
+        return kind(**spec)
+    except TypeError as error:  # a required key is missing
+        raise ScenarioError(field, str(error)) from None
+    except ScenarioError as error:
+        inner = error.field.partition(".")[2]
+        path = f"{field}.{inner}" if inner else field
+        raise ScenarioError(path, str(error).removeprefix(f"{error.field}: ")) from None
 
 
 def resolve_options(
@@ -241,12 +270,16 @@ def resolve_options(
         values["leader_agent"] = options["leader_agent"]
     if "channel" in options:
         channel = options["channel"]
-        values["channel"] = ChannelConfig(**channel) if isinstance(channel, Mapping) else channel
+        values["channel"] = (
+            _build(ChannelConfig, channel, "channel") if isinstance(channel, Mapping) else channel
+        )
         if not isinstance(values["channel"], ChannelConfig):
             raise ScenarioError("channel", f"expected a ChannelConfig, got {channel!r}")
     if "random_faults" in options:
         rf = options["random_faults"]
-        values["random_faults"] = RandomFaults(**rf) if isinstance(rf, Mapping) else rf
+        values["random_faults"] = (
+            _build(RandomFaults, rf, "random_faults") if isinstance(rf, Mapping) else rf
+        )
         if values["random_faults"] is not None and not isinstance(
             values["random_faults"], RandomFaults
         ):

@@ -34,8 +34,10 @@ from gymnasium import spaces
 from formation_env.core.observe import observations, states
 from formation_env.core.teams import TeamBatch
 from formation_env.envs import layout
+from formation_env.envs.actions import ACTION_NAMES, ACTION_TOLERANCE
 from formation_env.envs.options import EnvOptions, resolve_options
-from formation_env.errors import ScenarioError
+from formation_env.errors import ResetNeededError, ScenarioError
+from formation_env.kernels.drive import in_unit_box
 from formation_env.scenario import Scenario
 
 __all__ = ["AUTORESET_MODES", "FormationVectorEnv"]
@@ -179,7 +181,7 @@ class FormationVectorEnv:
                 (naming the first bad team and robot), or ``reset`` was not called.
         """
         if not self._started:
-            raise ScenarioError("step", "call reset() first")
+            raise ResetNeededError("step", "call reset() first")
         commands = self._commands(actions)
         core = self.core
         restart = self._ended.copy() if self.autoreset_mode == "next_step" else None
@@ -223,21 +225,29 @@ class FormationVectorEnv:
         shape = (self.num_envs, self.core.n, 3)
         if commands.shape != shape:
             raise ScenarioError("actions", f"expected shape {shape}, got {commands.shape}")
-        bad = ~(np.isfinite(commands) & (np.abs(commands) <= 1.0)).all(axis=2)
+        if in_unit_box(commands):
+            return commands
+        # As formation_v0 (formation_env.envs.actions): the leaders' forward speed
+        # and turn rate are ignored unless they drive themselves; rounding
+        # errors past the box are clipped, anything further is an error.
+        if not self.core.options.leader_agent:
+            commands[np.arange(self.num_envs), self.core.graphs.leader, :2] = 0.0
+        bad = ~(np.abs(commands) <= 1.0 + ACTION_TOLERANCE)  # True for NaN
         if bad.any():
-            b, i = (int(k) for k in np.argwhere(bad)[0])
+            b, i, j = (int(k) for k in np.argwhere(bad)[0])
             raise ScenarioError(
-                f"actions[{b}, {i}]",
-                f"robot {self.possible_agents[i]} of team {b}: must lie in [-1, 1], "
-                f"got {commands[b, i].tolist()}",
+                f"actions[{b}, {i}, {j}]",
+                f"robot {self.possible_agents[i]} of team {b}: the {ACTION_NAMES[j]} must be "
+                f"a number in [-1, 1], got {float(commands[b, i, j])!r}",
             )
-        return commands
+        clipped: npt.NDArray[np.float64] = np.clip(commands, -1.0, 1.0)
+        return clipped
 
     # ------------------------------------------------------------------ reading
     def state(self) -> npt.NDArray[np.float32]:
         """``(B, 10 N + 1)`` every team's global state (``formation_v0``'s ``state()``)."""
         if not self._started:
-            raise ScenarioError("state", "call reset() first")
+            raise ResetNeededError("state", "call reset() first")
         return states(self.core)
 
     def _infos(self) -> dict[str, Any]:

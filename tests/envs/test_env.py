@@ -19,6 +19,12 @@ import formation_env
 from formation_env.errors import ScenarioError
 from formation_env.world.config import ChannelConfig, Fault
 
+
+def still(env):
+    """Every agent's action to stand still (and hold its pan)."""
+    return {a: np.zeros(3) for a in env.agents}
+
+
 CASES = [
     ("aibo-diamond", "straight-6m"),
     ("stairs-9-mixed", "turns"),
@@ -148,8 +154,8 @@ def test_bad_dynamics_values_name_the_field():
     ("actions", "field"),
     [
         ({"Shayke": np.zeros(2)}, "actions['Shayke']"),
-        ({"Shayke": np.array([0, 0, 2.0])}, "actions['Shayke']"),
-        ({"Shayke": np.array([0, np.nan, 0])}, "actions['Shayke']"),
+        ({"Shayke": np.array([0, 0, 2.0])}, "actions['Shayke'][2]"),
+        ({"Shayke": np.array([0, np.nan, 0])}, "actions['Shayke'][1]"),
         ({"Nobody": np.zeros(3)}, "actions"),
     ],
 )
@@ -167,11 +173,11 @@ def test_control_graph_api():
     assert env.leader == "Gavri"
     assert env.assignment["Shayke"] == ("Gavri", "head")
     assert env.control_graph().legal
-    obs, *_ = env.step({})
+    obs, *_ = env.step(still(env))
     assert obs["Shayke"][3] == pytest.approx(0.69282, abs=1e-3)  # desired separation, m
     env.set_target("Shayke", "Ubu")
     assert env.assignment["Shayke"] == ("Ubu", "head")
-    obs, *_ = env.step({})
+    obs, *_ = env.step(still(env))
     assert obs["Shayke"][3] == pytest.approx(0.4, abs=1e-3)
     assert obs["Shayke"][4] == pytest.approx(np.radians(10), abs=1e-3)
     env.set_target("Ubu", "Shayke")
@@ -187,8 +193,8 @@ def test_messages_go_through_the_channel_only():
     env.reset(seed=0)
     env.broadcast("Shayke", {"wait": "Shayke"})
     assert env.receive("Gavri") == []
-    env.step({})
-    env.step({})
+    env.step(still(env))
+    env.step(still(env))
     received = env.receive("Gavri")
     assert [m.payload for m in received] == [{"wait": "Shayke"}]
     assert env.receive("Shayke") == []
@@ -203,7 +209,7 @@ def test_stuck_pan_makes_a_follower_lose_its_target():
     env.reset(seed=0)
     lost = []
     for _ in range(30):
-        _, _, _, _, infos = env.step({})
+        _, _, _, _, infos = env.step(still(env))
         lost.append(infos["Shayke"]["frames_lost"])
     assert lost[-1] >= 25
     assert infos["Shayke"]["big_losses"] == 1
@@ -215,7 +221,7 @@ def test_leader_reaches_the_end_of_the_straight_course():
     env.reset(seed=0)
     steps, terminations, truncations = 0, {}, {}
     while env.agents and steps < 2000:
-        _, _, terminations, truncations, _ = env.step({})
+        _, _, terminations, truncations, _ = env.step(still(env))
         steps += 1
     assert any(terminations.values()) and not any(truncations.values())
     assert env.agents == []
@@ -234,13 +240,13 @@ def test_a_new_target_starts_a_fresh_loss_count():
     )
     env.reset(seed=0)
     for _ in range(20):
-        _, _, _, _, infos = env.step({})
+        _, _, _, _, infos = env.step(still(env))
     assert infos["Shayke"]["frames_lost"] >= 15 and infos["Shayke"]["big_losses"] == 1
     env.set_target("Shayke", "Ubu")  # also out of view of a head stuck at +90 deg
-    _, _, _, _, infos = env.step({})
+    _, _, _, _, infos = env.step(still(env))
     assert infos["Shayke"]["frames_lost"] == 1
     for _ in range(15):
-        _, _, _, _, infos = env.step({})
+        _, _, _, _, infos = env.step(still(env))
     assert infos["Shayke"]["big_losses"] == 2
 
 

@@ -169,7 +169,14 @@ def test_state_matches_the_single_env_and_lies_in_its_space() -> None:
     ("call", "match"),
     [
         (lambda v: v.step(np.zeros((2, 4, 2))), r"^actions: expected shape \(2, 4, 3\)"),
-        (lambda v: v.step(np.full((2, 4, 3), 1.5)), r"^actions\[0, 0\]: robot Gavri of team 0"),
+        (
+            lambda v: v.step(np.full((2, 4, 3), 1.5)),
+            r"^actions\[0, 0, 2\]: robot Gavri of team 0: the pan rate must be a number in",
+        ),
+        (
+            lambda v: v.step(np.full((2, 4, 3), 1 + 1e-5)),
+            r"^actions\[0, 0, 2\]: robot Gavri of team 0: .* got 1.00001",
+        ),
         (lambda v: v.reset(seed=[1, 2, 3]), r"^seed: expected 2 seeds"),
         (lambda v: v.reset(seed=-1), r"^seed: expected a whole number >= 0"),
         (lambda v: v.reset(options={"bogus": 1}), r"^options: unknown option 'bogus'"),
@@ -191,3 +198,15 @@ def test_bad_construction_and_step_before_reset() -> None:
         formation_env.vector_env(bogus=1)
     with pytest.raises(ScenarioError, match=r"^step: call reset\(\) first"):
         formation_env.vector_env(num_envs=2).step(np.zeros((2, 4, 3)))
+
+
+def test_rounding_errors_past_the_box_are_clipped_and_leader_drive_ignored() -> None:
+    a = formation_env.vector_env("aibo-diamond", num_envs=2)
+    b = formation_env.vector_env("aibo-diamond", num_envs=2)
+    a.reset(seed=[5, 6])
+    b.reset(seed=[5, 6])
+    over = np.full((2, 4, 3), 1 + 1e-7)
+    over[:, 0, :2] = np.nan  # Gavri leads: its forward speed and turn rate are ignored
+    a.step(over)
+    b.step(np.ones((2, 4, 3)))
+    assert np.array_equal(a.state(), b.state())
