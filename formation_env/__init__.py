@@ -13,6 +13,7 @@ Example:
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 from formation_env.errors import (
@@ -54,10 +55,23 @@ __version__ = "0.1.0"
 register_envs()
 
 _ENVS = ("env", "parallel_env", "raw_env")
+_SUBPACKAGES = (
+    "baselines",
+    "core",
+    "envs",
+    "evaluation",
+    "kernels",
+    "learning",
+    "vector",
+    "world",
+    "wrappers",
+)
+"""Subpackages imported on first access (``formation_env.envs.FormationEnv``), not by
+``import formation_env``, which stays free of pymunk and PettingZoo."""
 
 
 def __getattr__(name: str) -> Any:
-    """Import the PettingZoo envs (pymunk, pettingzoo) only when first asked for."""
+    """Import the PettingZoo envs (pymunk, pettingzoo) and subpackages only when first asked for."""
     if name in _ENVS:
         from formation_env import envs
 
@@ -66,7 +80,14 @@ def __getattr__(name: str) -> Any:
         from formation_env.vector import vector_env
 
         return vector_env
+    if name in _SUBPACKAGES:
+        return importlib.import_module(f"formation_env.{name}")
     raise AttributeError(f"module 'formation_env' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """The public names, the lazy ones included (for ``dir()``, ``help()`` and completion)."""
+    return sorted({*globals(), *__all__, *_SUBPACKAGES})
 
 
 __all__ = [

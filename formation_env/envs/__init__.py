@@ -71,3 +71,8 @@ def __getattr__(name: str) -> Any:
 
         return FormationEnv
     raise AttributeError(f"module 'formation_env.envs' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """The public names, ``FormationEnv`` (imported on first use) included."""
+    return sorted({*globals(), *__all__})
