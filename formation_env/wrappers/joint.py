@@ -98,7 +98,7 @@ class JointControlEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
         Raises:
             ScenarioError: ``action`` does not have shape ``(3 N,)`` or leaves [-1, 1]
-                (field ``action``, or ``actions[name]`` for one robot's part).
+                (field ``action``, or ``actions['A'][j]`` for value ``j`` of robot A's part).
         """
         flat = np.asarray(action, dtype=np.float64)
         if flat.shape != self.action_space.shape:

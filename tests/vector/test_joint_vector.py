@@ -242,7 +242,9 @@ def test_bad_actions_and_arguments_raise() -> None:
     venv.reset(seed=0)
     action = np.zeros((2, 12))
     action[1, 4] = 1.5
-    with pytest.raises(ScenarioError, match=r"actions\[1, 1\]"):
+    with pytest.raises(
+        ScenarioError, match=r"^actions\[1, 1, 1\]: robot Ubu of team 1: the turn rate"
+    ):
         venv.step(action)
     with pytest.raises(ScenarioError, match="numbers"):
         venv.step([["x"] * 12] * 2)

@@ -92,7 +92,7 @@ def test_bad_actions_name_the_field() -> None:
         env.step(np.zeros(11, dtype=np.float32))
     bad = np.zeros(12, dtype=np.float32)
     bad[4] = 1.5
-    with pytest.raises(ScenarioError, match=r"actions\['Poli'\]|actions\['\w+'\]: must lie"):
+    with pytest.raises(ScenarioError, match=r"^actions\['Ubu'\]\[1\]: the turn rate must be"):
         env.step(bad)
 
 
