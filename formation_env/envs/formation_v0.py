@@ -287,6 +287,7 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
                 self.options.render_width,
                 self.options.render_height,
                 self.metadata["render_fps"],
+                self.options.render_labels,
             )
         frame: np.ndarray | None = self._renderer.render(self.snapshot())
         return frame

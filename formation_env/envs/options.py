@@ -17,6 +17,7 @@ from typing import Any, TypeVar
 import numpy as np
 import numpy.typing as npt
 
+from formation_env.envs.labels import LABEL_MODES
 from formation_env.errors import ScenarioError
 from formation_env.scenario import Scenario
 from formation_env.world.config import (
@@ -68,6 +69,10 @@ class EnvOptions:
         render_width: Frame width in pixels (a multiple of 16).
         render_height: Frame height in pixels (a multiple of 16).
         trail_length: Past positions kept for drawing trails.
+        render_labels: Which robots are named in rendered frames: ``all``
+            (every robot, where its name fits without covering another name
+            or a body), ``key`` (the leader and robots that lost their target
+            or have a fault) or ``none``.
     """
 
     scenario: Scenario
@@ -88,6 +93,7 @@ class EnvOptions:
     render_width: int = 640
     render_height: int = 480
     trail_length: int = 60
+    render_labels: str = "all"
 
     def __repr__(self) -> str:
         """Every field, the scenario and the course by name (they are long)."""
@@ -262,6 +268,13 @@ def resolve_options(
     for name in ("distance_tolerance", "angle_tolerance"):
         if name in options:
             values[name] = _float(name, options[name])
+    if "render_labels" in options:
+        if options["render_labels"] not in LABEL_MODES:
+            raise ScenarioError(
+                "render_labels",
+                f"must be one of {list(LABEL_MODES)}, got {options['render_labels']!r}",
+            )
+        values["render_labels"] = options["render_labels"]
     if "leader_agent" in options:
         if not isinstance(options["leader_agent"], bool):
             raise ScenarioError(

@@ -4,7 +4,8 @@ The env hands a :class:`~formation_env.envs.snapshot.Snapshot` to
 :meth:`Renderer.render`; the renderer fits the arena to the window (world x to
 the right, world y up, aspect kept) and draws, back to front: walls, obstacles,
 the leader's course (dashed), trails, sensor field-of-view wedges, sight lines,
-control-graph arrows (follower to target), robots, names and a caption.
+control-graph arrows (follower to target), robots, names (placed so that
+they do not overlap, :mod:`formation_env.envs.labels`) and a caption.
 
 pygame is imported lazily on the first :meth:`Renderer.render` call, following
 Gymnasium's classic-control envs, so the env itself runs without it.
@@ -15,13 +16,14 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Final
 
 import numpy as np
 import numpy.typing as npt
 from gymnasium.error import DependencyNotInstalled
 
+from formation_env.envs.labels import LABEL_MODES, Box, label_order, place_labels
+from formation_env.envs.primitives import PALETTE, arrow, blend, dashed, to_px
 from formation_env.envs.snapshot import Snapshot
 
 if TYPE_CHECKING:
@@ -29,29 +31,9 @@ if TYPE_CHECKING:
 
 __all__ = ["PALETTE", "RENDER_MODES", "Renderer"]
 
-RGB = tuple[int, int, int]
 
 RENDER_MODES: Final[tuple[str, ...]] = ("human", "rgb_array")
 
-PALETTE: Final[Mapping[str, RGB]] = {
-    "background": (246, 246, 242),
-    "caption": (226, 226, 220),
-    "text": (30, 30, 30),
-    "wall": (60, 60, 60),
-    "obstacle": (120, 104, 90),
-    "obstacle_edge": (80, 68, 58),
-    "course": (120, 150, 200),
-    "leader": (235, 150, 20),
-    "follower": (60, 110, 200),
-    "outline": (25, 25, 25),
-    "heading": (20, 20, 20),
-    "faulty": (215, 30, 30),
-    "lost": (215, 30, 30),
-    "seen": (40, 160, 70),
-    "unseen": (200, 90, 90),
-    "arrow": (95, 95, 95),
-}
-"""Colours (RGB) used for each element; ``leader``/``follower`` fill the robots."""
 
 _MARGIN: Final = 12  # px around the arena
 _CAPTION_H: Final = 22  # px of the caption band at the top
@@ -60,16 +42,6 @@ _WEDGE_ALPHA: Final = 48
 _ARC_POINTS: Final = 17
 _TRAIL_FADE: Final = (0.8, 0.65, 0.5, 0.35)  # background share per trail chunk, oldest first
 _HINT: Final = 'pygame is not installed, run `pip install "formation-env[viz]"`'
-
-
-def _blend(colour: RGB, share: float) -> RGB:
-    """Mix ``colour`` with the background; ``share`` is the background's weight."""
-    bg = PALETTE["background"]
-    return (
-        round(colour[0] * (1 - share) + bg[0] * share),
-        round(colour[1] * (1 - share) + bg[1] * share),
-        round(colour[2] * (1 - share) + bg[2] * share),
-    )
 
 
 class Renderer:
@@ -82,9 +54,16 @@ class Renderer:
         height: Frame height in pixels, a positive multiple of 16.
         fps: Frames per second a human-mode window is paced to
             (pass the env's ``metadata["render_fps"]``).
+        labels: Which robots are named, one of
+            :data:`~formation_env.envs.labels.LABEL_MODES`; names never cover
+            each other or a body (a name that fits nowhere is left out).
+
+    Attributes:
+        label_boxes: The names drawn in the last frame, robot name to its box (px).
 
     Raises:
-        ValueError: On an unknown mode, a size not a multiple of 16, or ``fps < 1``.
+        ValueError: On an unknown mode or ``labels``, a size not a multiple of
+            16, or ``fps < 1``.
 
     Example:
         >>> r = Renderer("rgb_array", width=320, height=240)
@@ -94,10 +73,19 @@ class Renderer:
     """
 
     def __init__(
-        self, render_mode: str, width: int = 640, height: int = 480, fps: int = 10
+        self,
+        render_mode: str,
+        width: int = 640,
+        height: int = 480,
+        fps: int = 10,
+        labels: str = "all",
     ) -> None:
         if render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode must be one of {RENDER_MODES}, got {render_mode!r}")
+        if labels not in LABEL_MODES:
+            raise ValueError(f"labels must be one of {LABEL_MODES}, got {labels!r}")
+        self.labels = labels
+        self.label_boxes: dict[str, Box] = {}
         for name, value in (("width", width), ("height", height)):
             if value <= 0 or value % 16:
                 raise ValueError(f"{name} must be a positive multiple of 16, got {value}")
@@ -148,7 +136,7 @@ class Renderer:
         Returns:
             Rounded pixel coordinates, same leading shape as ``points``.
         """
-        return _to_px(points, self._fit(snapshot))
+        return to_px(points, self._fit(snapshot))
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -245,17 +233,17 @@ class Renderer:
         if all(math.isfinite(v) for v in snapshot.arena):
             xmin, ymin, xmax, ymax = snapshot.arena
             corners = [(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)]
-            pygame.draw.polygon(surf, PALETTE["wall"], _to_px(corners, fit).tolist(), 3)
+            pygame.draw.polygon(surf, PALETTE["wall"], to_px(corners, fit).tolist(), 3)
         thick = max(3, round(0.05 * fit[0]))
         for obstacle in snapshot.obstacles:
-            pts = _to_px(np.reshape(obstacle, (-1, 2)), fit).tolist()
+            pts = to_px(np.reshape(obstacle, (-1, 2)), fit).tolist()
             if len(pts) >= 3:
                 pygame.draw.polygon(surf, PALETTE["obstacle"], pts)
                 pygame.draw.polygon(surf, PALETTE["obstacle_edge"], pts, 2)
             elif len(pts) == 2:
                 pygame.draw.line(surf, PALETTE["obstacle"], pts[0], pts[1], thick)
         if len(snapshot.course) >= 2:
-            _dashed(surf, PALETTE["course"], _to_px(snapshot.course, fit), dash=8, gap=6, width=2)
+            dashed(surf, PALETTE["course"], to_px(snapshot.course, fit), dash=8, gap=6, width=2)
         self._background, self._background_key = surf, key
         return surf
 
@@ -267,7 +255,7 @@ class Renderer:
         trails = np.asarray(snapshot.trails, dtype=np.float64)
         if trails.ndim != 3 or trails.shape[1] < 2:
             return
-        px = _to_px(trails, fit)
+        px = to_px(trails, fit)
         chunks = np.array_split(np.arange(trails.shape[1]), len(_TRAIL_FADE))
         for i in range(trails.shape[0]):
             base = PALETTE["leader"] if i == snapshot.leader else PALETTE["follower"]
@@ -277,7 +265,7 @@ class Renderer:
                 # include the previous point so chunks join up
                 seg = px[i, max(int(idx[0]) - 1, 0) : int(idx[-1]) + 1].tolist()
                 if len(seg) >= 2:
-                    pygame.draw.lines(screen, _blend(base, share), False, seg, 2)
+                    pygame.draw.lines(screen, blend(base, share), False, seg, 2)
 
     def _draw_sensors(
         self, screen: pygame.Surface, snapshot: Snapshot, fit: tuple[float, float, float]
@@ -289,7 +277,7 @@ class Renderer:
         assert overlay is not None
         scale = fit[0]
         pos = np.asarray(snapshot.positions, dtype=np.float64)
-        px = _to_px(pos, fit)
+        px = to_px(pos, fit)
         radii_px = np.maximum(np.asarray(snapshot.radii) * scale, 3.0)
         lines: list[tuple[int, int, bool]] = []
         for i, target in enumerate(int(t) for t in snapshot.targets):
@@ -306,9 +294,7 @@ class Renderer:
             ring = np.stack([np.cos(angles), np.sin(angles)], axis=1)
             wedge = np.concatenate([pos[i] + rmax * ring, pos[i] + rmin * ring[::-1]])
             # one wedge at a time through the overlay, so overlapping wedges blend
-            rect = pygame.draw.polygon(
-                overlay, (*colour, _WEDGE_ALPHA), _to_px(wedge, fit).tolist()
-            )
+            rect = pygame.draw.polygon(overlay, (*colour, _WEDGE_ALPHA), to_px(wedge, fit).tolist())
             screen.blit(overlay, rect.topleft, area=rect)
             overlay.fill((0, 0, 0, 0), rect)
             lines.append((i, target, seen))
@@ -317,15 +303,15 @@ class Renderer:
             if seen:
                 pygame.draw.line(screen, PALETTE["seen"], a.tolist(), b.tolist(), 2)
             else:
-                _dashed(screen, PALETTE["unseen"], np.stack([a, b]), dash=5, gap=5, width=1)
-            _arrow(screen, a, b, float(radii_px[i]), float(radii_px[target]))
+                dashed(screen, PALETTE["unseen"], np.stack([a, b]), dash=5, gap=5, width=1)
+            arrow(screen, a, b, float(radii_px[i]), float(radii_px[target]))
 
     def _draw_robots(
         self, screen: pygame.Surface, snapshot: Snapshot, fit: tuple[float, float, float]
     ) -> None:
         import pygame
 
-        px = _to_px(snapshot.positions, fit)
+        px = to_px(snapshot.positions, fit)
         for i, (cx, cy) in enumerate(px.tolist()):
             r = max(float(snapshot.radii[i]) * fit[0], 3.0)
             ri = round(r)
@@ -348,10 +334,35 @@ class Renderer:
                 d = 0.75 * r + 3
                 pygame.draw.line(screen, PALETTE["lost"], (cx - d, cy - d), (cx + d, cy + d), 3)
                 pygame.draw.line(screen, PALETTE["lost"], (cx - d, cy + d), (cx + d, cy - d), 3)
-            if i < len(snapshot.names):
-                label = self._label(snapshot.names[i])
-                if label is not None:
-                    screen.blit(label, (cx + ri + 3, cy - ri - label.get_height()))
+        self._draw_labels(screen, snapshot, px, fit[0])
+
+    def _draw_labels(
+        self,
+        screen: pygame.Surface,
+        snapshot: Snapshot,
+        px: npt.NDArray[np.int64],
+        scale: float,
+    ) -> None:
+        """Robot names where they fit (see :mod:`formation_env.envs.labels`)."""
+        self.label_boxes = {}
+        order = label_order(
+            self.labels, snapshot.leader, np.asarray(snapshot.lost) | np.asarray(snapshot.faulty)
+        )
+        surfaces: dict[int, pygame.Surface] = {}
+        for i in order:
+            surface = self._label(snapshot.names[i])
+            if surface is None:
+                return  # no font: no names
+            surfaces[i] = surface
+        sizes = [(0, 0)] * len(px)
+        for i, surface in surfaces.items():
+            sizes[i] = surface.get_size()
+        radii = np.maximum(np.asarray(snapshot.radii, dtype=np.float64) * scale, 3.0)
+        frame = (0, _CAPTION_H, self.width, self.height - _CAPTION_H)
+        boxes = place_labels(px, radii, sizes, list(surfaces), frame)
+        for i, box in boxes.items():
+            screen.blit(surfaces[i], (box.x, box.y))
+            self.label_boxes[snapshot.names[i]] = box
 
     def _draw_caption(self, screen: pygame.Surface, snapshot: Snapshot) -> None:
         if self._font is None:
@@ -366,58 +377,3 @@ class Renderer:
         if self._font is not None and text not in self._labels:
             self._labels[text] = self._font.render(text, True, PALETTE["text"])
         return self._labels.get(text)
-
-
-def _to_px(points: npt.ArrayLike, fit: tuple[float, float, float]) -> npt.NDArray[np.int64]:
-    """World points ``(..., 2)`` to rounded pixels under ``fit = (scale, ox, oy)``."""
-    scale, ox, oy = fit
-    pts = np.asarray(points, dtype=np.float64)
-    out = np.stack([ox + scale * pts[..., 0], oy - scale * pts[..., 1]], axis=-1)
-    return np.rint(np.clip(out, -1e5, 1e5)).astype(np.int64)
-
-
-def _dashed(
-    surf: pygame.Surface,
-    colour: RGB,
-    pts: npt.NDArray[np.int64] | npt.NDArray[np.float64],
-    dash: float,
-    gap: float,
-    width: int,
-) -> None:
-    """Draw the polyline ``pts`` (pixels) dashed."""
-    import pygame
-
-    p = np.asarray(pts, dtype=np.float64)
-    cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
-    if cum[-1] <= 0:
-        return
-    starts = np.arange(0.0, cum[-1], dash + gap)
-    ends = np.minimum(starts + dash, cum[-1])
-    xs = np.interp(np.stack([starts, ends]), cum, p[:, 0])
-    ys = np.interp(np.stack([starts, ends]), cum, p[:, 1])
-    for x0, y0, x1, y1 in zip(xs[0], ys[0], xs[1], ys[1], strict=True):
-        pygame.draw.line(surf, colour, (x0, y0), (x1, y1), width)
-
-
-def _arrow(
-    surf: pygame.Surface,
-    a: npt.NDArray[np.float64],
-    b: npt.NDArray[np.float64],
-    ra: float,
-    rb: float,
-) -> None:
-    """Control-graph arrow from circle ``a`` to circle ``b``, offset to the side."""
-    import pygame
-
-    d = b - a
-    length = float(np.hypot(*d))
-    if length <= ra + rb + 4:
-        return
-    u = d / length
-    n = np.array([-u[1], u[0]]) * 4.0  # shift off the sight line
-    start, tip = a + u * (ra + 2) + n, b - u * (rb + 2) + n
-    pygame.draw.line(surf, PALETTE["arrow"], start.tolist(), tip.tolist(), 1)
-    back = tip - u * 9
-    wing = np.array([-u[1], u[0]]) * 4.0
-    head = [tip.tolist(), (back + wing).tolist(), (back - wing).tolist()]
-    pygame.draw.polygon(surf, PALETTE["arrow"], head)
