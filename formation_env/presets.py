@@ -454,6 +454,8 @@ def preset(name: str) -> Scenario:
         ScenarioError: ``name`` is not a preset (field ``preset``), or a
             generated name has a bad count (field ``count``).
     """
+    if not isinstance(name, str):
+        raise ScenarioError("preset", f"expected a preset name, got {name!r}")
     if name in _FIXED:
         return _FIXED[name]()
     match = _GENERATED.match(name)

@@ -330,3 +330,8 @@ def test_only_the_staircase_of_type4_depends_on_the_angle_convention() -> None:
         a = control_graph(monitoring_multigraph(mirrored))
         b = control_graph(monitoring_multigraph(printed))
         assert (a.leader, a.target) == (b.leader, b.target)
+
+
+def test_a_preset_name_must_be_a_string() -> None:
+    with pytest.raises(ScenarioError, match=r"^preset: expected a preset name, got 3"):
+        preset(3)  # type: ignore[arg-type]

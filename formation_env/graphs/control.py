@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any, Literal, NamedTuple
 
+import numpy as np
 import numpy.typing as npt
 
 from formation_env.errors import NoLegalControlGraphError, ScenarioError
@@ -175,18 +176,20 @@ class ControlGraph:
 
 
 def resolve_robot(multigraph: MonitoringMultigraph, robot: int | str, field: str = "leader") -> int:
-    """Robot id from an id or a name.
+    """Robot id from an id (an ``int`` or a NumPy integer) or a name.
 
     Raises:
-        ScenarioError: No such robot.
+        ScenarioError: No such robot, or neither an id nor a name (``True``, ``1.0``).
     """
-    if isinstance(robot, int) and not isinstance(robot, bool):
+    if isinstance(robot, int | np.integer) and not isinstance(robot, bool):
         if 0 <= robot < multigraph.num_robots:
-            return robot
+            return int(robot)
         raise ScenarioError(
             field, f"robot id {robot} is out of range 0..{multigraph.num_robots - 1}"
         )
-    return multigraph.scenario.formation.index(str(robot), field)
+    if not isinstance(robot, str):
+        raise ScenarioError(field, f"expected a robot id or name, got {robot!r}")
+    return multigraph.scenario.formation.index(robot, field)
 
 
 def labels(
@@ -324,17 +327,14 @@ def evaluate_control_graph(
     names = mg.names
     chosen: dict[int, tuple[int, int, int]] = {}
     problems: list[str] = []
-    for follower, (target, sensor) in assignment.items():
+    for follower, edge in assignment.items():
         v = resolve_robot(mg, follower, "follower")
+        if isinstance(edge, str) or not isinstance(edge, Sequence) or len(edge) != 2:
+            raise ScenarioError(names[v], f"expected a (target, sensor) pair, got {edge!r}")
+        target, sensor = edge
         u = resolve_robot(mg, target, f"{names[v]}.target")
+        k = _sensor_position(mg, v, sensor)
         sensors = mg.scenario.robot_type(v).sensors
-        if isinstance(sensor, str):
-            ks = [i for i, s in enumerate(sensors) if s.name == sensor]
-            if not ks:
-                raise ScenarioError(f"{names[v]}.sensor", f"{names[v]} has no sensor {sensor!r}")
-            k = ks[0]
-        else:
-            k = int(sensor)
         if v == lead:
             problems.append(f"the leader {names[v]} must not follow anyone")
             continue
@@ -347,6 +347,28 @@ def evaluate_control_graph(
     if missing:
         problems.append(f"followers without a usable edge: {', '.join(missing)}")
     return _assemble(mg, lead, "given", chosen, problems)
+
+
+def _sensor_position(multigraph: MonitoringMultigraph, robot: int, sensor: object) -> int:
+    """The position of ``robot``'s sensor given by name or position.
+
+    Raises:
+        ScenarioError: No such sensor (field ``NAME.sensor``).
+    """
+    name = multigraph.names[robot]
+    sensors = multigraph.scenario.robot_type(robot).sensors
+    if isinstance(sensor, str):
+        for k, s in enumerate(sensors):
+            if s.name == sensor:
+                return k
+        raise ScenarioError(f"{name}.sensor", f"{name} has no sensor {sensor!r}")
+    if isinstance(sensor, int | np.integer) and not isinstance(sensor, bool):
+        if 0 <= sensor < len(sensors):
+            return int(sensor)
+        raise ScenarioError(
+            f"{name}.sensor", f"sensor position {sensor} is out of range 0..{len(sensors) - 1}"
+        )
+    raise ScenarioError(f"{name}.sensor", f"expected a sensor name or position, got {sensor!r}")
 
 
 def has_cycle(target: Sequence[int | None]) -> bool:

@@ -20,7 +20,8 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from fractions import Fraction
-from numbers import Integral
+
+import numpy as np
 
 from formation_env.errors import ScenarioError
 from formation_env.frozen import FrozenMapping
@@ -53,7 +54,7 @@ def affected_set(control_graph: ControlGraph, robots: Iterable[int | str]) -> fr
         Those robots and every robot that follows one of them, transitively.
     """
     mg = control_graph.multigraph
-    queue = [resolve_robot(mg, r, "robots") for r in robots]
+    queue = [resolve_robot(mg, r, "robots") for r in _robot_list(robots)]
     followers: dict[int, list[int]] = {}
     for v, u in enumerate(control_graph.target):
         if u is not None:
@@ -66,6 +67,15 @@ def affected_set(control_graph: ControlGraph, robots: Iterable[int | str]) -> fr
         found.add(v)
         queue.extend(followers.get(v, ()))
     return frozenset(found)
+
+
+def _robot_list(robots: Iterable[int | str]) -> Iterable[int | str]:
+    """``robots``, refusing a lone name (a string would be read letter by letter)."""
+    if isinstance(robots, str):
+        raise ScenarioError(
+            "robots", f"expected a list of robots, got {robots!r}; pass [{robots!r}]"
+        )
+    return robots
 
 
 def inverse_complement(weight: Fraction, entry: Fraction) -> Fraction | None:
@@ -169,7 +179,7 @@ def _check_key(key: object, field: str | None = None) -> Key:
     if not isinstance(key, tuple) or len(key) != 3:
         raise ScenarioError(field or "key", f"expected (robot, target, sensor) ids, got {key!r}")
     for name, value in zip(("robot", "target", "sensor"), key, strict=True):
-        if isinstance(value, bool) or not isinstance(value, Integral) or value < 0:
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
             hint = ""
             if isinstance(value, str):
                 hint = (
@@ -206,11 +216,19 @@ def reassign_targets(
 
     Raises:
         NoLegalControlGraphError: No robot can lead a legal control graph any more.
+        ScenarioError: ``robots`` is a lone name or names no robot, or
+            ``control_graph`` belongs to another scenario.
     """
     old = control_graph.multigraph
+    if old.names != multigraph.names:
+        raise ScenarioError(
+            "control_graph",
+            f"belongs to scenario {old.scenario.name!r}, not to the multi-graph's "
+            f"{multigraph.scenario.name!r} (their robots differ)",
+        )
     new = table.apply(multigraph) if table is not None else multigraph
     n = new.num_robots
-    lost = {resolve_robot(old, r, "robots") for r in robots}
+    lost = {resolve_robot(old, r, "robots") for r in _robot_list(robots)}
     kept: dict[int, tuple[int, int, int]] = {}
     for v, (u, k, w) in enumerate(
         zip(control_graph.target, control_graph.sensor, control_graph.weight_units, strict=True)

@@ -524,3 +524,37 @@ def test_control_graph_repr_is_one_short_line():
     assert "\n" not in text and len(text) < 160
     assert text.startswith("ControlGraph(scenario='stairs-9-mixed', leader=")
     assert f"edges=8, total_cost={graph.total_cost}, legal=True" in text
+
+
+def test_robot_ids_may_be_numpy_integers_but_not_bools_or_floats():
+    import numpy as np
+
+    from formation_env.presets import preset
+
+    mg = monitoring_multigraph(preset("aibo-diamond"))
+    assert control_graph(mg, leader=np.int64(0)).leader_name == "Gavri"
+    for bad in (True, 1.0):
+        with pytest.raises(ScenarioError, match=r"^leader: expected a robot id or name, got"):
+            control_graph(mg, leader=bad)
+
+
+@pytest.mark.parametrize(
+    ("edge", "field", "fragment"),
+    [
+        (("Ubu", 5), "Shayke.sensor", "out of range 0..0"),
+        (("Ubu", -1), "Shayke.sensor", "out of range 0..0"),
+        (("Ubu", 0.5), "Shayke.sensor", "got 0.5"),
+        (("Ubu", "tail"), "Shayke.sensor", "no sensor 'tail'"),
+        ("Ubu", "Shayke", "expected a (target, sensor) pair"),
+        (("Ubu",), "Shayke", "expected a (target, sensor) pair"),
+    ],
+)
+def test_evaluate_names_a_bad_edge(edge, field, fragment):
+    from formation_env.presets import preset
+
+    mg = monitoring_multigraph(preset("aibo-diamond"))
+    given = {"Shayke": edge, "Ubu": ("Gavri", 0), "Poli": ("Gavri", 0)}
+    with pytest.raises(ScenarioError) as info:
+        evaluate_control_graph(mg, given, "Gavri")
+    assert info.value.field == field
+    assert fragment in str(info.value)

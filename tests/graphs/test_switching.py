@@ -262,3 +262,18 @@ def test_table_with_an_id_beyond_the_scenario_is_an_error():
     mg = monitoring_multigraph(preset("aibo-diamond"))
     with pytest.raises(ScenarioError, match=r"entries\[\(9, 0, 0\)\]: robot id 9 is out of range"):
         ImpossibleMonitoringTable().record_loss(9, 0, 0).apply(mg)
+
+
+def test_a_lone_name_is_not_read_letter_by_letter():
+    mg = monitoring_multigraph(preset("aibo-diamond"))
+    graph = control_graph(mg)
+    for call in (lambda: affected_set(graph, "Shayke"), lambda: reassign_targets(mg, graph, "Ubu")):
+        with pytest.raises(ScenarioError, match=r"^robots: expected a list of robots"):
+            call()
+
+
+def test_reassigning_a_graph_of_another_scenario_is_an_error():
+    graph = control_graph(monitoring_multigraph(preset("aibo-diamond")))
+    other = monitoring_multigraph(preset("aibo-triangle"))
+    with pytest.raises(ScenarioError, match=r"^control_graph: belongs to scenario 'aibo-diamond'"):
+        reassign_targets(other, graph, ["Shayke"])
