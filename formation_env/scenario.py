@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from decimal import Decimal
@@ -351,8 +352,21 @@ class Scenario:
         return self.formation.names
 
     def robot_type(self, robot: int | str) -> RobotType:
-        """Return the type of a robot given by id or name."""
-        index = robot if isinstance(robot, int) else self.formation.index(robot)
+        """Return the type of a robot given by id or name.
+
+        Raises:
+            ScenarioError: No such robot (field ``robot``).
+        """
+        if isinstance(robot, str):
+            index = self.formation.index(robot)
+        elif isinstance(robot, bool) or not hasattr(robot, "__index__") or robot < 0:
+            raise ScenarioError("robot", f"expected a robot id or name, got {robot!r}")
+        elif robot >= len(self.robots):
+            raise ScenarioError(
+                "robot", f"robot id {robot} is out of range 0..{len(self.robots) - 1}"
+            )
+        else:
+            index = operator.index(robot)
         return self.robot_types[self.formation.robots[index].type]
 
     def __hash__(self) -> int:

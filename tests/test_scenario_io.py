@@ -233,3 +233,12 @@ def test_touching_bodies_are_accepted(diamond_dict, x):
     data = copy.deepcopy(diamond_dict)
     data["robots"][3].update(position=[x, -236.96])
     assert scenario_from_dict(data).robots[3].position[0] == Decimal(repr(x))
+
+
+@pytest.mark.parametrize(
+    ("robot", "fragment"), [(9, "out of range 0..3"), (-1, "got -1"), (True, "got True")]
+)
+def test_robot_type_of_a_robot_that_is_not_there_names_the_field(robot, fragment):
+    with pytest.raises(ScenarioError, match=r"^robot: ") as info:
+        preset("aibo-diamond").robot_type(robot)
+    assert fragment in str(info.value)

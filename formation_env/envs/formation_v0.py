@@ -55,7 +55,9 @@ Version History:
       rejected; the leader's ignored forward speed and turn rate are not
       checked; the AEC form reports a bad action at its own agent; misuse
       before ``reset()`` raises ``ResetNeededError``, an unknown agent
-      ``UnknownAgentError``; ``reset`` warns about (and ignores) option keys.
+      ``UnknownAgentError``; ``reset`` warns about (and ignores) option keys;
+      robot names in frames no longer overlap (option ``render_labels``:
+      ``all``, ``key`` or ``none``).
 """
 
 from __future__ import annotations
