@@ -49,7 +49,7 @@ import numpy.typing as npt
 from formation_env.baselines.controller import FormationController
 from formation_env.baselines.episode import EpisodeRecorder
 from formation_env.baselines.messages import ProtocolStats
-from formation_env.errors import ScenarioError
+from formation_env.errors import ResetNeededError, ScenarioError
 from formation_env.graphs.multigraph import MonitoringMultigraph
 from formation_env.graphs.switching import (
     ImpossibleMonitoringTable,
@@ -146,6 +146,7 @@ class Reassignment:
         self.observation_size = self.num_slots * len(SLOT_FEATURES) + len(ROBOT_FEATURES)
         self._limits = sensor_limits(scenario_, self.n, self.sensors)
         self.done = True
+        self._pending: deque[tuple[int, bool]] | None = None  # None until the first reset
 
     # ------------------------------------------------------------------ episode
     def reset(self, seed: int | None = None) -> float:
@@ -158,7 +159,7 @@ class Reassignment:
         self.controller.reset()
         self.table = ImpossibleMonitoringTable(update=self._update)
         self.current: MonitoringMultigraph = self.base
-        self.pending: deque[tuple[int, bool]] = deque()
+        self._pending = deque()
         self.recorder = EpisodeRecorder(
             self.env.options.dt,
             {
@@ -173,6 +174,22 @@ class Reassignment:
         self.done = False
         self.steps = 0
         return self.advance()
+
+    @property
+    def pending(self) -> deque[tuple[int, bool]]:
+        """Decisions due, oldest first: ``(robot id, whether a big loss caused it)``.
+
+        Raises:
+            ResetNeededError: Before the first :meth:`reset` (everything that
+                reads the episode goes through here).
+        """
+        self._require_episode()
+        assert self._pending is not None
+        return self._pending
+
+    def _require_episode(self) -> None:
+        if self._pending is None:
+            raise ResetNeededError("reset", "no episode yet; call reset() first")
 
     @property
     def robot(self) -> int:
@@ -251,6 +268,7 @@ class Reassignment:
 
     def mask(self, robot: int | None = None) -> npt.NDArray[np.bool_]:
         """Legal slots of ``robot`` (default: the deciding one), shape ``(num_slots,)``."""
+        self._require_episode()
         v = self.robot if robot is None else robot
         out = np.zeros(self.num_slots, dtype=bool)
         out[self.keep] = True
@@ -319,15 +337,18 @@ class Reassignment:
     # ------------------------------------------------------------- observation
     def observation(self, robot: int | None = None) -> npt.NDArray[np.float32]:
         """The features of ``robot`` (default: the deciding one): :func:`.features.observe`."""
+        self._require_episode()
         return observe(self, robot)
 
     # ----------------------------------------------------------------- metrics
     def metrics(self) -> dict[str, float]:
         """The episode's metrics (keys of :data:`~formation_env.baselines.METRIC_KEYS`)."""
+        self._require_episode()
         return self.recorder.metrics(ProtocolStats(switches=self.switches))
 
     def per_robot(self) -> dict[str, dict[str, float]]:
         """Per-robot measures of the episode, as ``EpisodeResult.per_robot``."""
+        self._require_episode()
         return self.recorder.per_robot()
 
 
