@@ -88,9 +88,13 @@ class JointControlEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Start an episode; the same ``seed`` gives the same episode."""
-        super().reset(seed=seed)
+        """Start an episode; the same ``seed`` gives the same episode.
+
+        Raises:
+            ScenarioError: A bad ``seed`` or ``options`` (checked by the parallel env first).
+        """
         observations, infos = self.parallel_env.reset(seed=seed, options=options)
+        super().reset(seed=seed)
         return self._flatten(observations), self._info(infos)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:

@@ -103,3 +103,9 @@ def test_renders_through_the_parallel_env() -> None:
     frame = env.render()
     assert frame is not None and frame.ndim == 3 and frame.shape[2] == 3
     env.close()
+
+
+def test_a_bad_seed_is_a_scenario_error_naming_it() -> None:
+    env = JointControlEnv("aibo-diamond", max_cycles=5)
+    with pytest.raises(ScenarioError, match=r"^seed: expected a whole number >= 0"):
+        env.reset(seed=-1)
