@@ -21,5 +21,5 @@ def brute_labels(mg: MonitoringMultigraph, leader: int) -> list[tuple[Fraction, 
     result = []
     for v in range(mg.num_robots):
         best = min((g.path_cost[v], g.hops[v]) for g in graphs)  # type: ignore[type-var]
-        result.append((Fraction(best[0], mg.scale), best[1]))  # type: ignore[arg-type]
+        result.append(best)  # type: ignore[arg-type]
     return result
