@@ -20,19 +20,15 @@ from formation_env.scenario_io import (
     scenario_to_dict,
 )
 
-FORMAT_DOC = "../shared/scenario-format.md"
-
 
 @pytest.fixture
 def diamond_dict():
     return scenario_to_dict(preset("aibo-diamond"))
 
 
-def test_the_format_documents_example_loads(pytestconfig):
-    path = pytestconfig.rootpath.parent / "shared" / "scenario-format.md"
-    if not path.exists():
-        pytest.skip("shared/ is not beside the checkout")
-    text = path.read_text().split("```yaml")[1].split("```")[0]
+def test_the_format_pages_example_loads(pytestconfig):
+    path = pytestconfig.rootpath / "docs" / "scenario-format.md"
+    text = path.read_text().split("```yaml")[1].split("\n", 1)[1].split("```")[0]
     scenario = scenario_from_text(text)
     assert scenario.leader == "Gavri"
     assert (
