@@ -11,7 +11,7 @@ export OMP_NUM_THREADS := 1
 export MPLBACKEND := Agg
 export SDL_VIDEODRIVER := dummy
 
-.PHONY: install demo test lint type bench mutation clean
+.PHONY: install demo test lint type docs bench mutation clean
 
 install: $(STAMP)
 
@@ -20,7 +20,7 @@ install: $(STAMP)
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet torch==2.13.0
-	$(BIN)/python -m pip install --quiet -e ".[viz,rl,distributed,dev,bench]"
+	$(BIN)/python -m pip install --quiet -e ".[viz,rl,distributed,dev,bench,docs]"
 	touch $(STAMP)
 
 # A reduced evaluation: every experiment at 5 trials per condition, under each of the five
@@ -39,6 +39,11 @@ type: install
 test: install lint type
 	$(BIN)/python -m pytest
 
+# The documentation site (docs/, mkdocs.yml) into site/; strict: a broken link or
+# reference, or a warning of any kind, fails the build (about 7 s).
+docs: install
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
 bench: install
 	$(BIN)/python benchmarks/bench_graph.py
 	$(BIN)/python benchmarks/bench_env.py
@@ -50,4 +55,4 @@ mutation: install
 	$(BIN)/python .ci/mutation.py --max-children 2
 
 clean:
-	rm -rf $(VENV) $(RESULTS) .pytest_cache .mypy_cache .ruff_cache .hypothesis mutants .mutation
+	rm -rf $(VENV) $(RESULTS) site .pytest_cache .mypy_cache .ruff_cache .hypothesis mutants .mutation
