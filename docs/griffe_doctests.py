@@ -1,10 +1,12 @@
-"""Griffe extension: show the docstrings' doctest examples as code in the API reference.
+"""Griffe extension: docstrings written for ``help()`` and Sphinx, read as Markdown.
 
-The docstrings give examples as ``>>>`` sessions, which pytest runs
-(``--doctest-modules``). Griffe renders the text around them as Markdown, where
-a line such as ``>>> edges()[:2]`` would read as a link; this wraps every
-session (its ``>>>`` and ``...`` lines and the output up to a blank line) in a
-``pycon`` code fence instead, at the session's indentation.
+* The docstrings give examples as ``>>>`` sessions, which pytest runs
+  (``--doctest-modules``). Griffe renders the text around them as Markdown,
+  where a line such as ``>>> edges()[:2]`` would read as a link; every session
+  (its ``>>>`` and ``...`` lines and the output up to a blank line) is wrapped
+  in a ``pycon`` code fence instead, at the session's indentation.
+* Sphinx roles such as ``:class:`~formation_env.errors.ScenarioError``` become
+  code spans (``ScenarioError``: with ``~``, the last component).
 """
 
 from __future__ import annotations
@@ -15,6 +17,17 @@ from typing import Any
 import griffe
 
 _PROMPT = re.compile(r"^(\s*)>>> ")
+_ROLE = re.compile(r":(?:class|func|meth|mod|data|attr|exc|obj):`(~?)([^`]+)`")
+
+
+def _role(match: re.Match[str]) -> str:
+    name = match.group(2)
+    return f"`{name.rsplit('.', 1)[-1] if match.group(1) else name}`"
+
+
+def strip_roles(text: str) -> str:
+    """``text`` with every Sphinx cross-reference role written as a code span."""
+    return _ROLE.sub(_role, text)
 
 
 def fence_doctests(text: str) -> str:
@@ -38,9 +51,9 @@ def fence_doctests(text: str) -> str:
 
 
 class DoctestFences(griffe.Extension):
-    """Fence the doctest sessions of every object's docstring."""
+    """Fence the doctest sessions and strip the Sphinx roles of every docstring."""
 
     def on_instance(self, *, obj: griffe.Object, **kwargs: Any) -> None:
-        """Rewrite ``obj``'s docstring when it has a doctest session."""
-        if obj.docstring is not None and ">>> " in obj.docstring.value:
-            obj.docstring.value = fence_doctests(obj.docstring.value)
+        """Rewrite ``obj``'s docstring."""
+        if obj.docstring is not None:
+            obj.docstring.value = strip_roles(fence_doctests(obj.docstring.value))

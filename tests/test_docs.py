@@ -209,12 +209,36 @@ def test_only_quick_commands_in_console_blocks(tmp_path, monkeypatch):
 # ------------------------------------------------------------ generated parts
 
 
-def _hooks() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("docs_hooks", DOCS / "hooks.py")
+def _load(name: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(f"docs_{name}", DOCS / f"{name}.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def _hooks() -> ModuleType:
+    return _load("hooks")
+
+
+def test_docstring_doctests_become_code_and_roles_code_spans():
+    pytest.importorskip("griffe")
+    extension = _load("griffe_doctests")
+    text = "Intro.\n\nExample:\n    >>> xs = [1, 2]\n    >>> xs[:1]\n    [1]\n\nAfter."
+    assert extension.fence_doctests(text).splitlines() == [
+        "Intro.",
+        "",
+        "Example:",
+        "    ```pycon",
+        "    >>> xs = [1, 2]",
+        "    >>> xs[:1]",
+        "    [1]",
+        "    ```",
+        "",
+        "After.",
+    ]
+    roles = "See :class:`~formation_env.errors.ScenarioError` and :func:`formation_env.preset`."
+    assert extension.strip_roles(roles) == "See `ScenarioError` and `formation_env.preset`."
 
 
 def test_observation_table_is_the_layout():
