@@ -14,8 +14,13 @@ import dataclasses
 import math
 import os
 import re
+import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
+
+# The pages describe this checkout's code, whatever copy of the package is installed.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 _MARKER = re.compile(r"<!-- generated: ([a-z-]+) -->")
 
