@@ -7,6 +7,8 @@
   in a ``pycon`` code fence instead, at the session's indentation.
 * Sphinx roles such as ``:class:`~formation_env.errors.ScenarioError``` become
   code spans (``ScenarioError``: with ``~``, the last component).
+* ``formation_v0``'s module docstring gets its observation table, which the
+  module fills in when imported (griffe reads the source without importing it).
 """
 
 from __future__ import annotations
@@ -55,5 +57,11 @@ class DoctestFences(griffe.Extension):
 
     def on_instance(self, *, obj: griffe.Object, **kwargs: Any) -> None:
         """Rewrite ``obj``'s docstring."""
-        if obj.docstring is not None:
-            obj.docstring.value = strip_roles(fence_doctests(obj.docstring.value))
+        if obj.docstring is None:
+            return
+        text = obj.docstring.value
+        if obj.path == "formation_env.envs.formation_v0":
+            from formation_env.envs import layout
+
+            text = text.replace("OBSERVATION_TABLE", layout.table())
+        obj.docstring.value = strip_roles(fence_doctests(text))
