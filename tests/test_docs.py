@@ -303,3 +303,18 @@ def test_readme_links_to_docs_resolve():
     assert links
     for link in links:
         assert (ROOT / link).is_file(), link
+
+
+def test_building_the_generated_parts_imports_no_optional_heavy_package():
+    import subprocess
+    import sys
+
+    code = (
+        "import importlib.util, sys\n"
+        f"spec = importlib.util.spec_from_file_location('h', {str(DOCS / 'hooks.py')!r})\n"
+        "hooks = importlib.util.module_from_spec(spec); spec.loader.exec_module(hooks)\n"
+        "for make in hooks.GENERATORS.values(): make()\n"
+        "print(sorted(m for m in ('torch', 'ray', 'stable_baselines3') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
