@@ -7,6 +7,8 @@
   in a ``pycon`` code fence instead, at the session's indentation.
 * Sphinx roles such as ``:class:`~formation_env.errors.ScenarioError``` become
   code spans (``ScenarioError``: with ``~``, the last component).
+* reStructuredText simple tables (rows between ``====  ====`` rules) are
+  shown as preformatted text, laid out as written.
 * ``formation_v0``'s module docstring gets its observation table, which the
   module fills in when imported (griffe reads the source without importing it).
 """
@@ -19,6 +21,7 @@ from typing import Any
 import griffe
 
 _PROMPT = re.compile(r"^(\s*)>>> ")
+_RULE = re.compile(r"^(\s*)=+( +=+)+\s*$")
 _ROLE = re.compile(r":(?:class|func|meth|mod|data|attr|exc|obj):`(~?)([^`]+)`")
 
 
@@ -52,6 +55,29 @@ def fence_doctests(text: str) -> str:
     return "\n".join(out)
 
 
+def fence_tables(text: str) -> str:
+    """``text`` with each reStructuredText simple table in a ``text`` code fence.
+
+    A table runs from a rule line to its third rule line (top, below the
+    header, bottom), or to its second when no third follows.
+    """
+    lines = text.splitlines()
+    out: list[str] = []
+    i = 0
+    while i < len(lines):
+        match = _RULE.match(lines[i])
+        if match is None:
+            out.append(lines[i])
+            i += 1
+            continue
+        rules = [k for k in range(i, len(lines)) if _RULE.match(lines[k])][:3]
+        end = rules[-1] if len(rules) > 1 else i
+        indent = match.group(1)
+        out += [f"{indent}```text", *lines[i : end + 1], f"{indent}```"]
+        i = end + 1
+    return "\n".join(out)
+
+
 class DoctestFences(griffe.Extension):
     """Fence the doctest sessions and strip the Sphinx roles of every docstring."""
 
@@ -64,4 +90,4 @@ class DoctestFences(griffe.Extension):
             from formation_env.envs import layout
 
             text = text.replace("OBSERVATION_TABLE", layout.table())
-        obj.docstring.value = strip_roles(fence_doctests(text))
+        obj.docstring.value = strip_roles(fence_tables(fence_doctests(text)))

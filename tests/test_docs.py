@@ -237,6 +237,9 @@ def test_docstring_doctests_become_code_and_roles_code_spans():
         "",
         "After.",
     ]
+    table = "Ids:\n\n==  ===\nid  cls\n==  ===\na   A\n==  ===\n\nEnd."
+    fenced = extension.fence_tables(table).splitlines()
+    assert fenced[2] == "```text" and fenced[8] == "```" and fenced[-1] == "End."
     roles = "See :class:`~formation_env.errors.ScenarioError` and :func:`formation_env.preset`."
     assert extension.strip_roles(roles) == "See `ScenarioError` and `formation_env.preset`."
 
