@@ -3,11 +3,11 @@ site_description: Robust multi-robot formations - monitoring multi-graphs, cost-
 docs_dir: docs
 site_dir: site
 strict: true
-# docs/hooks.py builds the generated tables and docs/griffe_doctests.py fences the
-# docstrings' doctests; they are code, not pages.
+# docs/hooks.py builds the generated tables and docs/docstrings.py adapts the
+# docstrings to Markdown; they are code, not pages.
 exclude_docs: |
   hooks.py
-  griffe_doctests.py
+  docstrings.py
 hooks:
   - docs/hooks.py
 
@@ -44,7 +44,7 @@ plugins:
           paths: [.]
           options:
             extensions:
-              - docs/griffe_doctests.py:DoctestFences
+              - docs/docstrings.py:MarkdownDocstrings
             docstring_style: google
             show_source: false
             show_root_heading: true

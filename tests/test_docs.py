@@ -223,7 +223,7 @@ def _hooks() -> ModuleType:
 
 def test_docstring_doctests_become_code_and_roles_code_spans():
     pytest.importorskip("griffe")
-    extension = _load("griffe_doctests")
+    extension = _load("docstrings")
     text = "Intro.\n\nExample:\n    >>> xs = [1, 2]\n    >>> xs[:1]\n    [1]\n\nAfter."
     assert extension.fence_doctests(text).splitlines() == [
         "Intro.",

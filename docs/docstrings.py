@@ -78,8 +78,8 @@ def fence_tables(text: str) -> str:
     return "\n".join(out)
 
 
-class DoctestFences(griffe.Extension):
-    """Fence the doctest sessions and strip the Sphinx roles of every docstring."""
+class MarkdownDocstrings(griffe.Extension):
+    """Rewrite every docstring for Markdown (see the module docstring)."""
 
     def on_instance(self, *, obj: griffe.Object, **kwargs: Any) -> None:
         """Rewrite ``obj``'s docstring."""
