@@ -15,7 +15,6 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-import math
 import operator
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -47,10 +46,6 @@ LENGTH_UNITS: Mapping[str, float] = FrozenMapping({"mm": 1e-3, "cm": 1e-2, "m": 
 """Length units a scenario may use, with their size in metres."""
 
 Objective = Literal["individual", "social"]
-
-_TOUCHING = 1e-4
-"""Relative slack below the radii sum that still counts as touching: positions are
-often written rounded (to 0.01 mm in the presets), which moves centres by that much."""
 
 
 def _set(obj: object, name: str, value: object) -> None:
@@ -308,38 +303,6 @@ class Scenario:
                 )
         if self.leader is not None:
             self.formation.index(self.leader, "leader")
-        self._check_bodies_apart()
-
-    def _check_bodies_apart(self) -> None:
-        """Reject robots whose bodies overlap in the formation.
-
-        Two bodies overlap when their centres are closer than the sum of their
-        radii; touching (exactly the sum apart) is fine. The physics would push
-        overlapping bodies apart at the first step, so the robots would never
-        hold the formation the graphs were computed for. The comparison allows
-        a relative 1e-4 (0.02 mm for two 100 mm bodies) for positions written
-        as rounded decimals.
-
-        Raises:
-            ScenarioError: At ``robots[j].position`` of the later robot of the
-                first overlapping pair, with both names, the distance and the
-                radii sum in the scenario's length unit.
-        """
-        robots = self.formation.robots
-        places = [(float(r.position[0]), float(r.position[1])) for r in robots]
-        radii = [float(self.robot_types[r.type].radius) for r in robots]
-        unit = self.length_unit
-        for j in range(1, len(robots)):
-            for i in range(j):
-                reach = radii[i] + radii[j]
-                apart = math.dist(places[i], places[j])
-                if apart < reach * (1.0 - _TOUCHING):
-                    raise ScenarioError(
-                        f"robots[{j}].position",
-                        f"{robots[j].name}'s body overlaps {robots[i].name}'s (robots[{i}]): "
-                        f"their centres are {apart:g} {unit} apart, less than the sum of "
-                        f"their radii {reach:g} {unit}",
-                    )
 
     @property
     def robots(self) -> tuple[Robot, ...]:

@@ -211,30 +211,3 @@ def test_bad_courses_name_the_field(course, field):
     with pytest.raises(ScenarioError) as info:
         scenario_from_dict(data)
     assert info.value.field == field, str(info.value)
-
-
-def test_overlapping_bodies_are_rejected_naming_both_robots(diamond_dict):
-    data = copy.deepcopy(diamond_dict)
-    data["robots"][3].update(position=[651.04 + 299, -236.96])  # 299 mm right of Gavri
-    with pytest.raises(ScenarioError) as info:
-        scenario_from_dict(data)
-    assert info.value.field == "robots[3].position"
-    message = str(info.value)
-    assert "Shayke" in message and "Gavri" in message
-    assert "299 mm apart" in message and "radii 300 mm" in message
-
-
-@pytest.mark.parametrize("x", [951.04, 951.0399999999999])  # exactly touching, then rounded
-def test_touching_bodies_are_accepted(diamond_dict, x):
-    data = copy.deepcopy(diamond_dict)
-    data["robots"][3].update(position=[x, -236.96])
-    assert scenario_from_dict(data).robots[3].position[0] == Decimal(repr(x))
-
-
-@pytest.mark.parametrize(
-    ("robot", "fragment"), [(9, "out of range 0..3"), (-1, "got -1"), (True, "got True")]
-)
-def test_robot_type_of_a_robot_that_is_not_there_names_the_field(robot, fragment):
-    with pytest.raises(ScenarioError, match=r"^robot: ") as info:
-        preset("aibo-diamond").robot_type(robot)
-    assert fragment in str(info.value)

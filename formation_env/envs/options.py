@@ -130,6 +130,44 @@ def _scenario(spec: Any) -> Scenario:
     raise ScenarioError("scenario", f"expected a preset name, a file or a Scenario, got {spec!r}")
 
 
+_TOUCHING = 1e-4
+"""Relative slack below the radii sum that still counts as touching: positions are
+often written rounded (to 0.01 mm in the presets), which moves centres by that much."""
+
+
+def _check_bodies_apart(scenario: Scenario) -> None:
+    """Reject a formation whose robot bodies overlap: the world cannot place it.
+
+    Two bodies overlap when their centres are closer than the sum of their
+    radii; touching (exactly the sum apart, within a relative 1e-4 for
+    positions written as rounded decimals) is fine. The physics would push
+    overlapping bodies apart at the first step, so the team would never hold
+    the formation its control graph was computed for. The graph algorithms
+    themselves accept such a scenario (a radius is also an occlusion radius,
+    which may be drawn wider than the body), so the check belongs to the world.
+
+    Raises:
+        ScenarioError: At ``robots[j].position`` of the later robot of the
+            first overlapping pair, with both names, the distance and the
+            radii sum in the scenario's length unit.
+    """
+    robots = scenario.robots
+    places = [(float(r.position[0]), float(r.position[1])) for r in robots]
+    radii = [float(scenario.robot_types[r.type].radius) for r in robots]
+    unit = scenario.length_unit
+    for j in range(1, len(robots)):
+        for i in range(j):
+            reach = radii[i] + radii[j]
+            apart = math.dist(places[i], places[j])
+            if apart < reach * (1.0 - _TOUCHING):
+                raise ScenarioError(
+                    f"robots[{j}].position",
+                    f"{robots[j].name}'s body overlaps {robots[i].name}'s (robots[{i}]): "
+                    f"their centres are {apart:g} {unit} apart, less than the sum of "
+                    f"their radii {reach:g} {unit}; the world cannot place them",
+                )
+
+
 def _course(spec: Any, scenario: Scenario) -> Course:
     from formation_env.world.courses import course
 
@@ -246,6 +284,7 @@ def resolve_options(
             "render_mode", f"must be None, 'human' or 'rgb_array', got {render_mode!r}"
         )
     resolved = _scenario(scenario)
+    _check_bodies_apart(resolved)
     values: dict[str, Any] = {
         "scenario": resolved,
         "course": _course(course, resolved),

@@ -8,6 +8,8 @@ import pytest
 
 import formation_env
 from formation_env.errors import ResetNeededError, ScenarioError, UnknownAgentError
+from formation_env.presets import preset
+from formation_env.scenario_io import scenario_from_dict, scenario_to_dict
 
 FOLLOWERS = ["Ubu", "Poli", "Shayke"]  # aibo-diamond; Gavri leads
 
@@ -172,3 +174,28 @@ def test_options_repr_names_the_scenario_instead_of_printing_it():
     text = repr(formation_env.parallel_env("stairs-9-mixed").options)
     assert text.startswith("EnvOptions(scenario='stairs-9-mixed', course='straight-6m', ")
     assert "RobotType" not in text
+
+
+def diamond_with_shayke_at(x):
+    data = scenario_to_dict(preset("aibo-diamond"))
+    data["robots"][3].update(position=[x, -236.96])
+    return scenario_from_dict(data)
+
+
+def test_overlapping_bodies_are_a_world_error_naming_both_robots():
+    scenario = diamond_with_shayke_at(651.04 + 299)  # 299 mm right of Gavri, radii 150 mm
+    fe_graph = formation_env.control_graph(formation_env.monitoring_multigraph(scenario))
+    assert fe_graph.legal  # the graphs accept it (a radius is also an occlusion radius)
+    with pytest.raises(ScenarioError) as info:
+        formation_env.parallel_env(scenario=scenario)
+    assert info.value.field == "robots[3].position"
+    message = str(info.value)
+    assert "Shayke" in message and "Gavri" in message
+    assert "299 mm apart" in message and "radii 300 mm" in message
+
+
+@pytest.mark.parametrize("x", [951.04, 951.0399999999999])  # exactly touching, then rounded
+def test_touching_bodies_are_accepted_by_the_world(x):
+    env = formation_env.parallel_env(scenario=diamond_with_shayke_at(x))
+    env.reset(seed=0)
+    assert env.agents

@@ -57,7 +57,7 @@ def scenarios(
         k = draw(st.integers(1, max_sensors))
         types[f"t{t}"] = RobotType(
             tuple(draw(sensors(f"s{j}")) for j in range(k)),
-            radius=draw(st.sampled_from([0, 0, 20, 50])),  # 100 apart: touching at most
+            radius=draw(st.sampled_from([0, 0, 20, 60])),
         )
     robots = tuple(
         Robot(f"r{i}", f"t{draw(st.integers(0, type_count - 1))}", (x * 100, y * 100))

@@ -78,14 +78,6 @@ def scenario(
     )
 
 
-def fitting(radii: list[str], places: list[tuple[Decimal, Decimal]]) -> list[str]:
-    """The radii with which no two bodies at ``places`` overlap (scenarios reject that)."""
-    closest = min(
-        (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 for i, a in enumerate(places) for b in places[:i]
-    )
-    return [r for r in radii if (2 * Decimal(r)) ** 2 <= closest]
-
-
 def omni(radius: str = "0", reach: str = "10") -> RobotType:
     """A robot type that sees everything within ``reach`` at cost 1."""
     rows = [("[-180, 180]", "1")]
@@ -334,13 +326,8 @@ def test_occlusion_radius_zero_exactly_collinear() -> None:
 
 
 def test_occlusion_needs_projection_strictly_inside() -> None:
-    """A wide body beyond the target's end does not block; one beside the middle does.
-
-    (Beside the end itself it would overlap the target, which scenarios reject.)
-    """
-    sc = scenario(
-        {"big": omni("1"), "t": omni()}, [("t", 0, 0), ("t", 2, 0), ("big", "2.5", "0.9")]
-    )
+    """A wide body beside the target's end does not block; one beside the middle does."""
+    sc = scenario({"big": omni("1"), "t": omni()}, [("t", 0, 0), ("t", 2, 0), ("big", 2, "0.5")])
     pairs = {(i, j) for i, j, _, _ in reference_multigraph(sc)}
     assert (0, 1) in pairs
     sc = scenario({"big": omni("1"), "t": omni()}, [("t", 0, 0), ("t", 2, 0), ("big", 1, "0.9")])
@@ -452,7 +439,7 @@ def scenarios(draw: st.DrawFn) -> Scenario:
     types = {}
     for t in range(draw(st.integers(1, 2))):
         count = draw(st.integers(1, 3))
-        radius = draw(st.sampled_from(fitting(["0", "0", "0.1", "0.2", "0.3", "0.5", "1"], places)))
+        radius = draw(st.sampled_from(["0", "0", "0.1", "0.2", "0.3", "0.5", "1"]))
         kinds = tuple(draw(sensors(f"s{k}", bearings, distances)) for k in range(count))
         types[f"t{t}"] = RobotType(kinds, Decimal(radius))
     robots = [(draw(st.sampled_from(sorted(types))), x, y) for x, y in places]
@@ -477,7 +464,7 @@ def large_scenarios(draw: st.DrawFn) -> Scenario:
     types = {}
     for t in range(draw(st.integers(1, 2))):
         count = draw(st.integers(1, 2))
-        radius = draw(st.sampled_from(fitting(["0", "0.1", "0.2", "0.3"], places)))
+        radius = draw(st.sampled_from(["0", "0.1", "0.2", "0.3"]))
         kinds = tuple(draw(sensors(f"s{k}", bearings, distances)) for k in range(count))
         types[f"t{t}"] = RobotType(kinds, Decimal(radius))
     return scenario(types, [(draw(st.sampled_from(sorted(types))), x, y) for x, y in places])
