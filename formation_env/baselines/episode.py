@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import importlib
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -58,6 +58,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from formation_env.errors import ScenarioError
+from formation_env.files import new_file
 from formation_env.jsonable import json_ready
 
 __all__ = [
@@ -67,6 +68,7 @@ __all__ = [
     "EpisodeResult",
     "Policy",
     "run_episode",
+    "write_video",
 ]
 
 METRIC_KEYS: tuple[str, ...] = (
@@ -292,6 +294,8 @@ class EpisodeResult:
         events: What the switching protocol recorded (empty without one).
         final_assignment: Each robot's ``(target, sensor)`` at the end (``None``: leader).
         leader: The leader at the end.
+        scenario: Name of the scenario run.
+        course: Name of the course driven.
     """
 
     metrics: dict[str, float]
@@ -302,11 +306,15 @@ class EpisodeResult:
     events: tuple[Any, ...] = ()
     final_assignment: dict[str, tuple[str, str] | None] = field(default_factory=dict)
     leader: str = ""
+    scenario: str = ""
+    course: str = ""
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-ready dict (NaN metrics become ``None``)."""
         result: dict[str, Any] = json_ready(
             {
+                "scenario": self.scenario,
+                "course": self.course,
                 "seed": self.seed,
                 "steps": self.steps,
                 "finished": self.finished,
@@ -365,7 +373,7 @@ def run_episode(
             frames.append(env.render())
     stats = getattr(policy, "stats", None)
     if video is not None:
-        _write_video(Path(video), frames, fps or env.metadata["render_fps"])
+        write_video(video, frames, fps or env.metadata["render_fps"])
     return EpisodeResult(
         metrics=recorder.metrics(stats),
         per_robot=recorder.per_robot(),
@@ -375,25 +383,29 @@ def run_episode(
         events=tuple(getattr(stats, "events", ())),
         final_assignment=dict(env.assignment),
         leader=env.leader,
+        scenario=env.scenario.name,
+        course=env.options.course.name,
     )
 
 
-def _write_video(path: Path, frames: list[np.ndarray], fps: int) -> None:
-    """Write ``frames`` with imageio, to a temporary name first (nothing half-written)."""
+def write_video(path: str | Path, frames: Sequence[np.ndarray], fps: int) -> None:
+    """Write ``frames`` (RGB arrays) as a ``.mp4`` or ``.gif`` at ``fps`` frames per second.
+
+    The file is written under a temporary name and renamed (nothing
+    half-written); missing directories are created.
+
+    Raises:
+        ScenarioError: ``path`` cannot be written, or imageio is missing (field ``video``).
+    """
     try:
         # Typed Any: imageio's stubs do not know its writers' methods.
         imageio: Any = importlib.import_module("imageio.v2")
     except ImportError as exc:  # pragma: no cover - the viz extra is installed in CI
         raise ScenarioError("video", "needs imageio: pip install 'formation-env[viz]'") from exc
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
-    try:
-        if path.suffix.lower() == ".gif":
-            imageio.mimsave(partial, frames, duration=1000.0 / fps, loop=0)
+    with new_file(path, "video") as partial:
+        if partial.suffix.lower() == ".gif":
+            imageio.mimsave(partial, list(frames), duration=1000.0 / fps, loop=0)
         else:
             with imageio.get_writer(partial, fps=fps, macro_block_size=16) as writer:
                 for frame in frames:
                     writer.append_data(frame)
-        partial.replace(path)
-    finally:
-        partial.unlink(missing_ok=True)

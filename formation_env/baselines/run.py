@@ -6,11 +6,27 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from formation_env.arguments import check_seed
 from formation_env.baselines.episode import EpisodeResult, run_episode
 from formation_env.baselines.policy import make_policy
+from formation_env.errors import ScenarioError
+from formation_env.files import check_output
 from formation_env.world.config import ChannelConfig, Fault
+from formation_env.world.noise import noise_model
 
-__all__ = ["run_scripted"]
+__all__ = ["check_video", "run_scripted"]
+
+
+def check_video(video: str | Path) -> Path:
+    """Check a video path before the episode runs: ``.mp4`` or ``.gif``, writable.
+
+    Raises:
+        ScenarioError: Another suffix, or a path that cannot be written (field ``video``).
+    """
+    path = Path(video)
+    if path.suffix.lower() not in (".mp4", ".gif"):
+        raise ScenarioError("video", f"expected a .mp4 or .gif file, got {str(video)!r}")
+    return check_output(path, "video", directory=False)
 
 
 def run_scripted(
@@ -22,6 +38,7 @@ def run_scripted(
     message_loss: float = 0.0,
     latency: int = 1,
     seed: int | None = 0,
+    noise: str = "default",
     big_loss: int | None = None,
     max_cycles: int = 1500,
     video: str | Path | None = None,
@@ -38,11 +55,13 @@ def run_scripted(
             :meth:`Fault.from_spec` (``"stuck-pan:Shayke:60"``).
         message_loss: Probability that one receiver misses one message.
         latency: Steps a message takes.
-        seed: Seed of the episode.
+        seed: Seed of the episode (a whole number >= 0, or ``None``: fresh entropy).
+        noise: A detection-noise name of :data:`~formation_env.world.noise.NOISE_MODELS`.
         big_loss: Consecutive lost frames that start the switching protocol
             (``None``: the env's default, 11).
         max_cycles: Steps before the episode is truncated.
-        video: Write a video of the episode here (``.mp4`` or ``.gif``).
+        video: Write a video of the episode here (``.mp4`` or ``.gif``; missing
+            directories are created).
         policy_params: Controller gains and protocol settings by name.
         **env_options: Further options of ``formation_v0``.
 
@@ -51,7 +70,14 @@ def run_scripted(
     """
     from formation_env.envs import parallel_env
 
+    if seed is not None:
+        check_seed(seed)
+    if video is not None:
+        check_video(video)
     options = dict(env_options)
+    detection = noise_model(noise)
+    if detection is not None:
+        options.setdefault("detection", detection)
     if big_loss is not None:
         options["big_loss"] = big_loss
     env = parallel_env(

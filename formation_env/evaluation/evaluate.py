@@ -22,13 +22,12 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
-import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from formation_env.arguments import check_seed
 from formation_env.baselines import METRIC_KEYS
 from formation_env.errors import ScenarioError
 from formation_env.evaluation.experiments import EXPERIMENTS, experiment
@@ -39,7 +38,7 @@ from formation_env.evaluation.stats import detectable_effect
 from formation_env.evaluation.summary import summarise, write_csv
 from formation_env.evaluation.sweep import SWEEPS, add_robustness, describe_models, swept_trials
 from formation_env.evaluation.trials import PER_ROBOT_KEYS, check_backend, run_trials
-from formation_env.files import replace_directory
+from formation_env.files import check_output, new_directory
 from formation_env.jsonable import json_ready
 from formation_env.world.noise import NOISE_FAMILY
 
@@ -84,7 +83,7 @@ def evaluate(
     backend: str = "local",
     ray_address: str | None = None,
     out: str | Path = "results",
-    progress: bool = True,
+    progress: bool | None = True,
     figures: bool = True,
     sweep: str | None = None,
 ) -> dict[str, Path]:
@@ -106,7 +105,7 @@ def evaluate(
         backend: ``"local"`` or ``"ray"`` (see :func:`~.trials.run_trials`).
         ray_address: A Ray cluster to join (``None``: start a local one).
         out: Results directory (created if missing).
-        progress: Show a progress bar over trials.
+        progress: Show a progress bar over trials (``None``: only on a terminal).
         figures: Draw the PNG figures (needs matplotlib, the ``viz`` extra).
         sweep: ``None``, or ``"noise"``: run under every model of the family.
 
@@ -123,11 +122,9 @@ def evaluate(
     if sweep not in SWEEPS:
         raise ScenarioError("sweep", f"expected one of {[s for s in SWEEPS if s]}, got {sweep!r}")
     models = NOISE_FAMILY if sweep == "noise" else ()
+    check_seed(seed)
     plans = {name: swept_trials(EXPERIMENTS[name].trials(trials, seed), models) for name in names}
-    root = Path(out)
-    if root.exists() and not root.is_dir():
-        raise ScenarioError("out", f"{root} exists and is not a directory")
-    root.mkdir(parents=True, exist_ok=True)
+    root = check_output(out, "out", directory=True)
     reports = {}
     for name in names:
         started = time.perf_counter()
@@ -187,9 +184,7 @@ def run_experiment(
     if noise_models:
         add_robustness(found, every, spec, noise_models)
     found = json_ready(found)
-    final = out / spec.name
-    work = Path(tempfile.mkdtemp(prefix=f".{spec.name}.", suffix=".partial", dir=out))
-    try:
+    with new_directory(out / spec.name, "out") as work:
         write_csv(every, work / "trials.csv")
         document = {
             "experiment": spec.name,
@@ -199,7 +194,7 @@ def run_experiment(
             **({"noise_models": describe_models(noise_models)} if noise_models else {}),
             "verdicts": found,
         }
-        (work / "summary.json").write_text(json.dumps(document, indent=1) + "\n")
+        (work / "summary.json").write_text(json.dumps(document, indent=1, allow_nan=False) + "\n")
         drawn: list[tuple[str, str]] = []
         if figures:
             drawn = _draw(spec, rows, summary, work / "figures")
@@ -215,11 +210,7 @@ def run_experiment(
             spec, summary, found, drawn, graphs, trials, seed, elapsed, workers, backend, len(rows)
         )
         (work / "report.md").write_text(text)
-        replace_directory(work, final)
-    finally:
-        if work.exists():
-            shutil.rmtree(work)
-    return final / "report.md"
+    return out / spec.name / "report.md"
 
 
 def _draw(

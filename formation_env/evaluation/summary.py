@@ -23,6 +23,7 @@ from typing import Any
 from formation_env.baselines import METRIC_KEYS
 from formation_env.errors import ScenarioError
 from formation_env.evaluation.stats import mean_ci, welch
+from formation_env.files import normal_mode
 from formation_env.jsonable import json_ready
 
 __all__ = ["metric_values", "summarise", "write_csv"]
@@ -153,6 +154,7 @@ def write_csv(rows: Sequence[Row], path: str | os.PathLike[str]) -> Path:
             writer.writeheader()
             for row in rows:
                 writer.writerow({k: "" if v is None else v for k, v in row.items()})
+        os.chmod(temp, normal_mode(directory=False))
         os.replace(temp, target)
     except BaseException:
         Path(temp).unlink(missing_ok=True)

@@ -15,6 +15,7 @@ import importlib
 import json
 import math
 import multiprocessing
+import signal
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -265,7 +266,7 @@ def run_trials(
     trials: Sequence[Trial],
     workers: int = 1,
     backend: str = "local",
-    progress: bool = True,
+    progress: bool | None = True,
     *,
     ray_address: str | None = None,
     batch_size: int = 64,
@@ -279,7 +280,8 @@ def run_trials(
         backend: ``"local"`` (:class:`~concurrent.futures.ProcessPoolExecutor`
             with spawned processes) or ``"ray"`` (one Ray task per trial; Ray
             is imported only here and initialised only when it is not yet).
-        progress: Show a tqdm progress bar over the trials.
+        progress: Show a tqdm progress bar over the trials (``None``: only when
+            standard error is a terminal).
         ray_address: Address of a Ray cluster to join (``None``: start a local one).
         batch_size: Trials of the same settings (all but seed and labels) run
             as one batch of up to this many teams (:func:`run_trial_batch`);
@@ -331,7 +333,7 @@ def map_rows(
     items: Sequence[Any],
     workers: int = 1,
     backend: str = "local",
-    progress: bool = True,
+    progress: bool | None = True,
     *,
     ray_address: str | None = None,
     unit: str = "trial",
@@ -354,15 +356,45 @@ def map_rows(
     if workers == 1:
         return list(_progress(map(function, items), len(items), progress, unit))
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(items)), mp_context=context) as pool:
-        return list(_progress(pool.map(function, items), len(items), progress, unit))
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(items)), mp_context=context, initializer=_ignore_interrupts
+    )
+    try:
+        rows = list(_progress(pool.map(function, items), len(items), progress, unit))
+    except BaseException:
+        _stop(pool)
+        raise
+    pool.shutdown()
+    return rows
 
 
-def _progress(rows: Iterator[Any], total: int, show: bool, unit: str = "trial") -> Iterator[Any]:
-    """``rows``, with a tqdm bar over ``total`` items when ``show``."""
-    if not show:
+def _ignore_interrupts() -> None:
+    """Make a worker ignore Ctrl-C: the parent stops the workers (and reports it once)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Stop ``pool`` now: cancel the queued items and end the workers running one."""
+    workers = multiprocessing.active_children()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for worker in workers:
+        worker.terminate()
+    for worker in workers:
+        worker.join()
+
+
+def _progress(
+    rows: Iterator[Any], total: int, show: bool | None, unit: str = "trial"
+) -> Iterator[Any]:
+    """``rows``, with a tqdm bar over ``total`` items unless ``show`` is false.
+
+    ``show=None`` draws the bar only when standard error is a terminal.
+    """
+    if show is False:
         return rows
-    bar: Iterator[Any] = _tqdm()(rows, total=total, desc=_plural(unit), unit=unit)
+    bar: Iterator[Any] = _tqdm()(
+        rows, total=total, desc=_plural(unit), unit=unit, disable=None if show is None else False
+    )
     return bar
 
 
@@ -379,7 +411,7 @@ def _run_ray(
     function: Callable[[Any], Any],
     items: list[Any],
     workers: int,
-    progress: bool,
+    progress: bool | None,
     address: str | None,
     unit: str = "trial",
 ) -> list[Any]:
@@ -392,11 +424,17 @@ def _run_ray(
             ray.init(address=address)
     remote = ray.remote(num_cpus=1)(function)
     refs = [remote.remote(item) for item in items]
-    if progress:
-        with _tqdm()(total=len(refs), desc=_plural(unit), unit=unit) as bar:
-            pending = list(refs)
-            while pending:
-                done, pending = ray.wait(pending, num_returns=1)
-                bar.update(len(done))
-    rows: list[Any] = ray.get(refs)
+    try:
+        if progress is not False:
+            disable = None if progress is None else False
+            with _tqdm()(total=len(refs), desc=_plural(unit), unit=unit, disable=disable) as bar:
+                pending = list(refs)
+                while pending:
+                    done, pending = ray.wait(pending, num_returns=1)
+                    bar.update(len(done))
+        rows: list[Any] = ray.get(refs)
+    except KeyboardInterrupt:
+        for ref in refs:
+            ray.cancel(ref, force=True)
+        raise
     return rows
