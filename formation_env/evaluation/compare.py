@@ -27,8 +27,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from formation_env.arguments import check_seed, check_whole
 from formation_env.baselines import METRIC_KEYS, POLICIES
 from formation_env.errors import ScenarioError
 from formation_env.evaluation.experiments import THRESHOLDS
@@ -48,7 +47,8 @@ from formation_env.evaluation.trials import (
     robot_columns,
     run_trial,
 )
-from formation_env.files import replace_directory
+from formation_env.files import check_output, new_directory
+from formation_env.world.noise import noise_model
 
 __all__ = ["HELD_OUT_SEED", "CompareTrial", "compare", "run_compare_trial"]
 
@@ -88,13 +88,24 @@ def _kind(policy: str) -> str:
         return "scripted"
     if policy in _CHOOSERS:
         return "chooser"
-    if (Path(policy) / "config.json").is_file():
+    from formation_env.learning import model_directory
+
+    if model_directory(policy) is not None:
         return "model"
     raise ScenarioError(
         "policies",
         f"{policy!r} is not a scripted policy ({', '.join(POLICIES)}), a chooser "
-        f"({', '.join(_CHOOSERS)}) or a model directory",
+        f"({', '.join(_CHOOSERS)}), a model directory or its model.zip",
     )
+
+
+def _check_model(policy: str, scenario: str) -> None:
+    """A model ``policy`` must have been trained on ``scenario``."""
+    from formation_env.learning import read_config
+
+    trained = read_config(policy).scenario
+    if trained != str(scenario):
+        raise ScenarioError("policies", f"model {policy} was trained on {trained}, not {scenario}")
 
 
 def run_compare_trial(trial: CompareTrial) -> dict[str, Any]:
@@ -128,13 +139,8 @@ def run_compare_trial(trial: CompareTrial) -> dict[str, Any]:
     if kind == "model":
         from formation_env.learning import load_policy
 
+        _check_model(trial.policy, trial.scenario)
         learned = load_policy(trial.policy)
-        if learned.config.scenario != str(trial.scenario):
-            raise ScenarioError(
-                "policies",
-                f"model {trial.policy} was trained on {learned.config.scenario}, "
-                f"not {trial.scenario}",
-            )
     rng = np.random.default_rng(trial.seed)
     process.reset(trial.seed)
     while not process.done:
@@ -163,6 +169,17 @@ def run_compare_trial(trial: CompareTrial) -> dict[str, Any]:
     return row | robot_columns(process.per_robot(), focus)
 
 
+def _check_focus(focus: str | None, scenario: str, course: str | None) -> None:
+    """Check the scenario and course (by building one env) and that ``focus`` is a follower."""
+    from formation_env.envs import parallel_env
+
+    env = parallel_env(scenario, course, max_cycles=1)
+    names = list(env.possible_agents)
+    env.close()
+    if focus is not None and focus not in names:
+        raise ScenarioError("focus", f"no robot is called {focus!r}; robots are {names}")
+
+
 def compare(
     policies: Sequence[str],
     scenario: str = "aibo-diamond",
@@ -178,7 +195,7 @@ def compare(
     backend: str = "local",
     ray_address: str | None = None,
     out: str | Path = "results/compare",
-    progress: bool = True,
+    progress: bool | None = True,
     figures: bool = True,
 ) -> Path:
     """Run every policy on the same seeds and thresholds; write rows, summary, figures, report.
@@ -194,10 +211,18 @@ def compare(
     if not policies:
         raise ScenarioError("policies", "names no policy")
     for policy in policies:
-        _kind(policy)
+        if _kind(policy) == "model":
+            _check_model(policy, scenario)
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ScenarioError("trials", f"expected a whole number >= 1, got {trials!r}")
     check_backend(workers, backend)
+    check_seed(seed)
+    noise_model(noise)
+    thresholds = [check_whole(b, "thresholds") for b in thresholds]
+    if not thresholds:
+        raise ScenarioError("thresholds", "names no threshold")
+    _check_focus(focus, scenario, course)
+    root = check_output(out, "out", directory=True)
     plan = [
         CompareTrial(p, scenario, course, seed + k, b, noise, max_cycles, focus)
         for b in thresholds
@@ -209,10 +234,7 @@ def compare(
     extra = dict.fromkeys(c for r in rows for c in r if prefix and c.startswith(prefix))
     metrics = [*METRIC_KEYS, *extra]
     summary = summarise(rows, by=("policy", "big_loss"), compare="policy", metrics=metrics)
-    root = Path(out)
-    root.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix=f".{root.name}.", suffix=".partial", dir=root.parent))
-    try:
+    with new_directory(root, "out") as work:
         write_csv(rows, work / "trials.csv")
         document = {
             "comparison": policies,
@@ -222,15 +244,12 @@ def compare(
             "seed": seed,
             **summary,
         }
-        (work / "summary.json").write_text(json.dumps(document, indent=1) + "\n")
+        text = json.dumps(document, indent=1, allow_nan=False)
+        (work / "summary.json").write_text(text + "\n")
         drawn = _figures(summary, work / "figures") if figures else []
         (work / "report.md").write_text(
             _report(policies, scenario, course, trials, seed, summary, drawn)
         )
-        replace_directory(work, root)
-    finally:
-        if work.exists():
-            shutil.rmtree(work)
     return root / "report.md"
 
 

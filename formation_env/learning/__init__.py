@@ -29,7 +29,7 @@ Everything here imports torch, stable-baselines3 or Ray lazily, on first use.
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -37,7 +37,9 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from formation_env.arguments import check_seed
 from formation_env.errors import ScenarioError
+from formation_env.files import check_output
 
 __all__ = [
     "ALGOS",
@@ -45,6 +47,7 @@ __all__ = [
     "LearnedPolicy",
     "TrainConfig",
     "load_policy",
+    "model_directory",
     "read_config",
     "train",
 ]
@@ -107,13 +110,25 @@ class LearnedPolicy(Protocol):
         """The slot (deterministic: the most likely legal one)."""
 
 
+def model_directory(path: str | Path) -> Path | None:
+    """The model directory that ``path`` names: the directory itself or its ``model.zip``.
+
+    Returns:
+        The directory holding ``config.json``, or ``None`` when ``path`` is neither.
+    """
+    folder = Path(path)
+    if folder.suffix.lower() == ".zip" and folder.is_file():
+        folder = folder.parent
+    return folder if (folder / "config.json").is_file() else None
+
+
 def read_config(path: str | Path) -> TrainConfig:
-    """The :class:`TrainConfig` of the model directory ``path``.
+    """The :class:`TrainConfig` of the model directory ``path`` (or of its ``model.zip``).
 
     Raises:
         ScenarioError: No such directory or no valid ``config.json`` (field ``model``).
     """
-    folder = Path(path)
+    folder = model_directory(path) or Path(path)
     file = folder / "config.json"
     if not file.is_file():
         raise ScenarioError("model", f"{folder} is not a model directory (no config.json)")
@@ -137,37 +152,55 @@ def train(
     name: str | None = None,
     seed: int = 0,
     env: Mapping[str, Any] | None = None,
-    progress: bool = True,
+    progress: bool | None = True,
     ray_address: str | None = None,
+    overwrite: bool = False,
+    log: Callable[[str], None] | None = None,
     **algo_options: Any,
 ) -> Path:
     """Train ``algo`` and write its model directory ``out/<name>``.
+
+    The directory is built under a temporary name and swapped in when
+    complete; a failed or interrupted training leaves nothing behind.
 
     Args:
         algo: One of :data:`ALGOS`.
         scenario: Preset name or scenario file.
         course: Course name (``None``: the scenario's).
-        timesteps: Decisions to train on.
+        timesteps: Decisions to train on (SB3 trains whole rollouts; ``config.json``
+            records the timesteps actually trained).
         out: Parent directory of model directories (created if missing).
         name: Directory name (default ``<algo>-<scenario>-<seed>``).
-        seed: Training seed (episodes, network initialisation).
+        seed: Training seed (episodes, network initialisation), a whole number >= 0.
         env: Options of the reassignment process (default :data:`DEFAULT_ENV`).
-        progress: Show a progress bar.
+        progress: Show a progress bar (``None``: only when standard error is a terminal).
         ray_address: ``rllib-ppo`` only: a Ray cluster to join.
+        overwrite: Replace an existing model directory (else it is an error).
+        log: Given a line to tell the user (the expected duration); ``None``: silent.
         **algo_options: Passed to the algorithm (e.g. ``n_steps``, ``learning_rate``).
 
     Returns:
         The model directory.
 
     Raises:
-        ScenarioError: An unknown ``algo`` or a bad setting, named.
+        ScenarioError: An unknown ``algo``, a bad setting, or an existing model
+            directory without ``overwrite``, named.
     """
     if algo not in ALGOS:
         raise ScenarioError("algo", f"expected one of {', '.join(ALGOS)}, got {algo!r}")
     if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
         raise ScenarioError("timesteps", f"expected a whole number >= 1, got {timesteps!r}")
+    check_seed(seed)
+    if name is not None and (not name or Path(name).name != name or name in (".", "..")):
+        raise ScenarioError("name", f"expected a directory name without '/', got {name!r}")
     settings = {**DEFAULT_ENV, **(env or {})}
-    folder = Path(out) / (name or f"{algo}-{Path(str(scenario)).stem}-{seed}")
+    folder = check_output(
+        Path(out) / (name or f"{algo}-{Path(str(scenario)).stem}-{seed}"), "out", directory=True
+    )
+    if folder.exists() and not overwrite:
+        raise ScenarioError(
+            "out", f"{folder} exists; pass overwrite=True (--overwrite) to replace it"
+        )
     config = TrainConfig(algo, str(scenario), course, settings, timesteps, seed)
     if algo == "rllib-ppo":
         from formation_env.learning.rllib import train_rllib
@@ -177,20 +210,21 @@ def train(
         )
     from formation_env.learning.sb3 import train_sb3
 
-    return train_sb3(config, folder, progress=progress, **algo_options)
+    return train_sb3(config, folder, progress=progress, log=log, **algo_options)
 
 
 def load_policy(path: str | Path) -> LearnedPolicy:
-    """Load the model directory ``path`` as a :class:`LearnedPolicy`.
+    """Load the model directory ``path`` (or its ``model.zip``) as a :class:`LearnedPolicy`.
 
     Raises:
         ScenarioError: Not a model directory, or a model that does not load (field ``model``).
     """
     config = read_config(path)
+    folder = model_directory(path) or Path(path)
     if config.algo == "rllib-ppo":
         from formation_env.learning.rllib import load_rllib
 
-        return load_rllib(Path(path), config)
+        return load_rllib(folder, config)
     from formation_env.learning.sb3 import load_sb3
 
-    return load_sb3(Path(path), config)
+    return load_sb3(folder, config)

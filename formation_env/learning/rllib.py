@@ -34,8 +34,6 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import json
-import shutil
-import tempfile
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -45,7 +43,7 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.errors import ScenarioError
-from formation_env.files import replace_directory
+from formation_env.files import new_directory
 from formation_env.learning import TrainConfig
 
 __all__ = ["DEFAULT_OPTIONS", "ENV_NAME", "RLlibPolicy", "load_rllib", "train_rllib"]
@@ -228,7 +226,7 @@ def _init_ray(ray_address: str | None) -> None:
 def train_rllib(
     config: TrainConfig,
     folder: Path,
-    progress: bool = True,
+    progress: bool | None = True,
     ray_address: str | None = None,
     **algo_options: Any,
 ) -> Path:
@@ -237,7 +235,7 @@ def train_rllib(
     Args:
         config: What to train on (``config.algo`` is ``"rllib-ppo"``).
         folder: Model directory to write (replaced if it exists).
-        progress: Show a progress bar of the env steps sampled.
+        progress: Show a progress bar of the env steps sampled (``None``: on a terminal only).
         ray_address: A Ray cluster to join (default: a local instance).
         **algo_options: Keys of :data:`DEFAULT_OPTIONS`.
 
@@ -273,23 +271,19 @@ def train_rllib(
     except ValueError as error:
         raise ScenarioError("algo_options", f"RLlib rejected the configuration: {error}") from None
     try:
-        with tqdm(
-            total=config.timesteps, desc="rllib-ppo", unit="step", disable=not progress
-        ) as bar:
+        disable = None if progress is None else not progress
+        with tqdm(total=config.timesteps, desc="rllib-ppo", unit="step", disable=disable) as bar:
             sampled = 0
             while sampled < config.timesteps:
                 sampled = _sampled(algo.train())
                 bar.update(min(sampled, config.timesteps) - bar.n)
-        done = dataclasses.replace(config, train_time_s=round(time.perf_counter() - start, 3))
-        folder.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".tmp", dir=folder.parent))
-        try:
+        done = dataclasses.replace(
+            config, timesteps=sampled, train_time_s=round(time.perf_counter() - start, 3)
+        )
+        with new_directory(folder, "out") as tmp:
             algo.save_to_path(str((tmp / CHECKPOINT).resolve()))
-            (tmp / "config.json").write_text(json.dumps(done.to_json(), indent=2) + "\n")
-            replace_directory(tmp, folder)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
+            text = json.dumps(done.to_json(), indent=2, allow_nan=False)
+            (tmp / "config.json").write_text(text + "\n")
     finally:
         logdir = getattr(algo, "logdir", None)
         algo.stop()

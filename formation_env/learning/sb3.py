@@ -46,9 +46,8 @@ import importlib.util
 import inspect
 import json
 import re
-import shutil
-import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -56,7 +55,7 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.errors import ScenarioError
-from formation_env.files import replace_directory
+from formation_env.files import check_output, new_directory
 from formation_env.learning import TrainConfig
 
 if TYPE_CHECKING:
@@ -170,14 +169,27 @@ def _make_env(config: TrainConfig, n_envs: int) -> Any:
 
 
 def train_sb3(
-    config: TrainConfig, folder: Path, progress: bool = True, **algo_options: Any
+    config: TrainConfig,
+    folder: Path,
+    progress: bool | None = True,
+    log: Callable[[str], None] | None = None,
+    **algo_options: Any,
 ) -> Path:
     """Train ``config.algo`` (``maskable-ppo`` or ``ppo``) and write the model directory.
 
+    SB3 trains in whole rollouts of ``n_steps`` per VecEnv slot, so unless
+    ``n_steps`` is given it is lowered to fit ``config.timesteps`` (and
+    ``batch_size`` to fit the rollout): what is trained is what was asked
+    whenever the timesteps are a multiple of the VecEnv's slots. The
+    timesteps actually trained are recorded in ``config.json``.
+
     Args:
-        config: What to train on (``train_time_s`` is filled in).
+        config: What to train on (``timesteps`` and ``train_time_s`` are
+            replaced by what was trained).
         folder: The model directory (replaced if it exists).
-        progress: Show a tqdm progress bar over timesteps.
+        progress: Show a tqdm progress bar over timesteps (``None``: only when
+            standard error is a terminal).
+        log: Given a line to tell the user (the expected duration); ``None``: silent.
         **algo_options: Options of the algorithm over :data:`DEFAULTS`, and
             ``n_envs`` and ``checkpoint_every``.
 
@@ -186,7 +198,7 @@ def train_sb3(
 
     Raises:
         ScenarioError: An unknown algo, a missing ``rl`` extra, an unknown or
-            bad option (named), or a bad env setting.
+            bad option (named), a bad env setting, or ``folder`` cannot be written.
     """
     start = time.perf_counter()
     cls = _algorithm(config.algo)
@@ -194,51 +206,103 @@ def train_sb3(
     n_envs = _whole("n_envs", options.pop("n_envs", 1)) or 1
     every = _whole("checkpoint_every", options.pop("checkpoint_every", None), optional=True)
     _check_options(cls, options)
-    folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
-        raise ScenarioError("out", f"{folder} exists and is not a directory")
+    check_output(folder, "out", directory=True)
 
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 
     torch.set_num_threads(1)
     env = _make_env(config, n_envs)
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".tmp", dir=folder.parent))
     try:
-        kwargs = {**DEFAULTS[config.algo], **options}
-        if _importable("tensorboard"):
-            kwargs.setdefault("tensorboard_log", str(tmp / "tb"))
-        kwargs.setdefault("verbose", 0)
-        try:
-            model = cls("MlpPolicy", env, seed=config.seed, **kwargs)
-        except (TypeError, ValueError, AssertionError) as error:
-            raise ScenarioError(_named(str(error), options), str(error)) from None
-        callbacks: list[Any] = []
-        if every is not None:
-            callbacks.append(
-                CheckpointCallback(
-                    save_freq=max(every // env.num_envs, 1),
-                    save_path=str(tmp / "checkpoints"),
-                    name_prefix="model",
+        kwargs = _fitted({**DEFAULTS[config.algo], **options}, options, config.timesteps, env)
+        rollout = int(kwargs["n_steps"]) * env.num_envs
+        total = -(-config.timesteps // rollout) * rollout
+        if log is not None:
+            log(_estimate(env, total, masked=config.algo == "maskable-ppo"))
+        with new_directory(folder, "out") as tmp:
+            if _importable("tensorboard"):
+                kwargs.setdefault("tensorboard_log", str(tmp / "tb"))
+            kwargs.setdefault("verbose", 0)
+            try:
+                model = cls("MlpPolicy", env, seed=config.seed, **kwargs)
+            except (TypeError, ValueError, AssertionError) as error:
+                raise ScenarioError(_named(str(error), options), str(error)) from None
+            callbacks: list[Any] = []
+            if every is not None:
+                callbacks.append(
+                    CheckpointCallback(
+                        save_freq=max(every // env.num_envs, 1),
+                        save_path=str(tmp / "checkpoints"),
+                        name_prefix="model",
+                    )
                 )
+            if progress is not False:
+                callbacks.append(
+                    _progress_callback(total, disable=None if progress is None else False)
+                )
+            try:
+                model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks))
+            except (ValueError, AssertionError) as error:
+                if not options:
+                    raise
+                first = str(error).splitlines()[0] if str(error) else type(error).__name__
+                field = _named(str(error), options)
+                if len(options) == 1:
+                    field = next(iter(options))
+                raise ScenarioError(field, f"training failed with this setting: {first}") from None
+            model.save(tmp / "model.zip")
+            done = dataclasses.replace(
+                config,
+                timesteps=int(model.num_timesteps),
+                train_time_s=round(time.perf_counter() - start, 3),
             )
-        if progress:
-            callbacks.append(_progress_callback(config.timesteps))
-        model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks))
-        model.save(tmp / "model.zip")
-        done = dataclasses.replace(config, train_time_s=round(time.perf_counter() - start, 3))
-        (tmp / "config.json").write_text(json.dumps(done.to_json(), indent=2) + "\n")
-        replace_directory(tmp, folder)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+            (tmp / "config.json").write_text(
+                json.dumps(done.to_json(), indent=2, allow_nan=False) + "\n"
+            )
     finally:
         env.close()
-    return folder
+    return Path(folder)
 
 
-def _progress_callback(total: int) -> Any:
+def _fitted(
+    kwargs: dict[str, Any], given: dict[str, Any], timesteps: int, env: Any
+) -> dict[str, Any]:
+    """``kwargs`` with ``n_steps`` and ``batch_size`` lowered to fit ``timesteps`` unless given."""
+    if "n_steps" not in given:
+        kwargs["n_steps"] = max(2, min(int(kwargs["n_steps"]), timesteps // env.num_envs))
+    rollout = int(kwargs["n_steps"]) * env.num_envs
+    if "batch_size" not in given:
+        kwargs["batch_size"] = min(int(kwargs["batch_size"]), rollout)
+    return kwargs
+
+
+def _estimate(env: Any, total: int, *, masked: bool, seconds: float = 0.5) -> str:
+    """A line with the expected duration of ``total`` timesteps, from stepping ``env`` briefly.
+
+    ``env`` is stepped with random (legal, when ``masked``) choices for about
+    ``seconds`` s; training resets it before it starts.
+    """
+    rng = np.random.default_rng(0)
+    env.reset()
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds and steps < 256:
+        if masked:
+            masks = env.env_method("action_masks")
+            actions = np.array([rng.choice(np.flatnonzero(m)) for m in masks])
+        else:
+            actions = np.array([env.action_space.sample() for _ in range(env.num_envs)])
+        env.step(actions)
+        steps += env.num_envs
+    rate = steps / max(time.perf_counter() - start, 1e-9)
+    seconds = total / rate
+    duration = f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.0f} min"
+    return (
+        f"training {total} timesteps; expect at least {duration} "
+        f"(an estimate: the env runs {rate:.0f} decisions/s here, the network updates add to it)"
+    )
+
+
+def _progress_callback(total: int, disable: bool | None) -> Any:
     """A tqdm bar over timesteps (SB3's own ``progress_bar`` needs ``rich``, not a dependency)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -246,7 +310,7 @@ def _progress_callback(total: int) -> Any:
 
     class _Progress(BaseCallback):
         def _on_training_start(self) -> None:
-            self.bar = tqdm(total=total, desc="timesteps", unit="step")
+            self.bar = tqdm(total=total, desc="timesteps", unit="step", disable=disable)
 
         def _on_step(self) -> bool:
             self.bar.update(self.training_env.num_envs)

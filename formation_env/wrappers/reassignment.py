@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from fractions import Fraction
 from typing import Any
 
@@ -146,6 +146,8 @@ class Reassignment:
         self.observation_size = self.num_slots * len(SLOT_FEATURES) + len(ROBOT_FEATURES)
         self._limits = sensor_limits(scenario_, self.n, self.sensors)
         self.done = True
+        self.on_step: Callable[[], None] | None = None
+        """Called after every env step (e.g. to grab a rendered frame); ``None``: nothing."""
 
     # ------------------------------------------------------------------ episode
     def reset(self, seed: int | None = None) -> float:
@@ -193,6 +195,8 @@ class Reassignment:
         while not self.pending and not self.done:
             actions = self.controller.act(self.observations)
             self.observations, _, terms, truncs, self.infos = self.env.step(actions)
+            if self.on_step is not None:
+                self.on_step()
             self.recorder.record(self.infos)
             self.steps += 1
             team = next(iter(self.infos.values()))["team"]

@@ -32,12 +32,15 @@ from pettingzoo import ParallelEnv
 from formation_env.errors import ScenarioError
 from formation_env.wrappers.reassignment import Reassignment, as_slot
 
-__all__ = ["ParallelTargetReassignmentEnv", "TargetReassignmentEnv"]
+__all__ = ["RENDER_MODES", "ParallelTargetReassignmentEnv", "TargetReassignmentEnv"]
 
 _MAX_EMPTY_EPISODES = 20
 
+RENDER_MODES: tuple[str, ...] = ("human", "rgb_array")
+"""Render modes of both wrappers: those of the underlying ``formation_v0`` env, which draws."""
+
 # gymnasium.Env declares ``metadata`` an instance attribute (so no ClassVar).
-_METADATA: dict[str, Any] = {"render_modes": []}
+_METADATA: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 10}
 
 
 def _info(process: Reassignment) -> dict[str, Any]:
@@ -61,7 +64,8 @@ class TargetReassignmentEnv(gymnasium.Env[npt.NDArray[np.float32], np.int64]):
     Args:
         scenario: Preset name, scenario file or Scenario.
         course: Course name (``None``: the scenario's).
-        render_mode: Not supported yet (``None``).
+        render_mode: ``None``, ``"rgb_array"`` or ``"human"``: :meth:`render`
+            draws the underlying ``formation_v0`` env in that mode.
         invalid_action: ``"raise"`` (a masked action is an error naming it) or
             ``"keep"`` (it keeps the current edge, ``info["invalid"]``), for
             learners and checkers that do not mask (plain PPO; the ``check_env`` of
@@ -83,14 +87,13 @@ class TargetReassignmentEnv(gymnasium.Env[npt.NDArray[np.float32], np.int64]):
         self,
         scenario: Any = "aibo-diamond",
         course: Any = None,
-        render_mode: None = None,
+        render_mode: str | None = None,
         invalid_action: str = "raise",
         **options: Any,
     ) -> None:
         self.invalid_action = invalid_action
-        self.process = _process(
-            type(self).__name__, scenario, course, render_mode, invalid_action, options
-        )
+        self.render_mode = render_mode
+        self.process = _process(scenario, course, render_mode, invalid_action, options)
         self._carry = 0.0
         p = self.process
         self.action_space = spaces.Discrete(p.num_slots)
@@ -136,6 +139,10 @@ class TargetReassignmentEnv(gymnasium.Env[npt.NDArray[np.float32], np.int64]):
             info["invalid"] = True
         return obs, float(reward), p.finished, p.truncated, info
 
+    def render(self) -> Any:
+        """The underlying env's frame (an RGB array in ``"rgb_array"`` mode), else ``None``."""
+        return self.process.env.render() if self.render_mode is not None else None
+
     def action_masks(self) -> npt.NDArray[np.bool_]:
         """Legal actions now (all ``False`` but ``keep`` after the episode)."""
         p = self.process
@@ -162,25 +169,23 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
     that an earlier one made illegal keeps the current edge (``conflict``).
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "name": "target_reassignment_v0"}
+    metadata: ClassVar[dict[str, Any]] = {**_METADATA, "name": "target_reassignment_v0"}
 
     def __init__(
         self,
         scenario: Any = "aibo-diamond",
         course: Any = None,
-        render_mode: None = None,
+        render_mode: str | None = None,
         invalid_action: str = "raise",
         **options: Any,
     ) -> None:
         self.invalid_action = invalid_action
-        self.process = _process(
-            type(self).__name__, scenario, course, render_mode, invalid_action, options
-        )
+        self.process = _process(scenario, course, render_mode, invalid_action, options)
         self._carry = 0.0
         p = self.process
         self.possible_agents = list(p.names)
         self.agents: list[str] = []
-        self.render_mode = None
+        self.render_mode = render_mode
         box = spaces.Box(-np.inf, np.inf, (p.observation_size,), np.float32)
         mask = spaces.Box(0, 1, (p.num_slots,), np.int8)
         self.observation_spaces = {
@@ -293,12 +298,15 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
             self.agents = []
         return observations, rewards, terminations, truncations, infos
 
+    def render(self) -> Any:
+        """The underlying env's frame (an RGB array in ``"rgb_array"`` mode), else ``None``."""
+        return self.process.env.render() if self.render_mode is not None else None
+
     def close(self) -> None:
         """Nothing to release."""
 
 
 def _process(
-    owner: str,
     scenario: Any,
     course: Any,
     render_mode: Any,
@@ -306,9 +314,13 @@ def _process(
     options: dict[str, Any],
 ) -> Reassignment:
     """The decision process of a wrapper, after checking the wrapper's own arguments."""
-    if render_mode is not None:
-        raise ScenarioError("render_mode", f"{owner} does not render")
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ScenarioError(
+            "render_mode", f"expected None or one of {list(RENDER_MODES)}, got {render_mode!r}"
+        )
     _check_invalid(invalid_action)
+    if render_mode is not None:
+        options = {**options, "render_mode": render_mode}
     return Reassignment(scenario, course, **options)
 
 

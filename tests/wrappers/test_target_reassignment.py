@@ -740,7 +740,7 @@ def test_parallel_return_is_connectivity_plus_formation() -> None:
         ({"connected_weight": math.nan}, "connected_weight"),
         ({"formation_weight": math.inf}, "formation_weight"),
         ({"invalid_action": "x"}, "invalid_action"),
-        ({"render_mode": "human"}, "render_mode"),
+        ({"render_mode": "ansi"}, "render_mode"),
     ],
 )
 @pytest.mark.parametrize("cls", [TargetReassignmentEnv, ParallelTargetReassignmentEnv])
