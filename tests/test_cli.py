@@ -133,7 +133,7 @@ def test_no_legal_leader_names_the_robots(tmp_path, capsys):
 
     path.write_text(yaml.safe_dump(data))
     status, _, err = run(capsys, "graph", str(path))
-    assert status == 2 and "Shayke" in err and err.startswith("formation-env: error: leader:")
+    assert status == 2 and "Shayke" in err and err.startswith("formation-env: error: --leader:")
 
 
 def test_presets_show_and_draw(capsys, tmp_path):

@@ -1,0 +1,101 @@
+"""The ``train`` subcommand: a learned target-reassignment policy (the ``rl`` extras)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from formation_env.cli.common import (
+    PROG,
+    add_progress,
+    add_seed,
+    as_param_error,
+    param,
+    progress,
+    whole_numbers,
+)
+from formation_env.errors import ScenarioError
+
+__all__ = ["add_training_commands"]
+
+
+def _tell(line: str) -> None:
+    print(f"{PROG}: {line}", file=sys.stderr)
+
+
+def _train(args: argparse.Namespace) -> int:
+    from formation_env.learning import train
+
+    thresholds = whole_numbers(args.big_loss, "--big-loss")
+    env = {
+        "big_loss": thresholds[0] if len(thresholds) == 1 else thresholds,
+        "noise": args.noise,
+        "decision_interval": args.decision_interval,
+        "max_cycles": args.max_cycles,
+    }
+    try:
+        folder = train(
+            args.algo,
+            args.scenario,
+            args.course,
+            timesteps=args.timesteps,
+            out=args.out,
+            name=args.name,
+            seed=args.seed,
+            env=env,
+            progress=progress(args),
+            ray_address=args.ray_address,
+            overwrite=args.overwrite,
+            log=_tell,
+            **dict(args.param),
+        )
+    except ScenarioError as error:
+        raise as_param_error(error, args.param) from None
+    print(f"wrote the model to {folder}/")
+    return 0
+
+
+def add_training_commands(sub: Any) -> None:
+    """Add ``train`` to the subparsers ``sub``."""
+    train = sub.add_parser("train", help="train a learned target-reassignment policy")
+    train.add_argument("--algo", required=True, help="maskable-ppo, ppo or rllib-ppo")
+    train.add_argument("--scenario", default="aibo-diamond", help="preset name or scenario file")
+    train.add_argument("--course", help="course name (default: the scenario's)")
+    train.add_argument(
+        "--timesteps",
+        type=int,
+        default=50_000,
+        help="decisions to train on (rounded up to whole rollouts; config.json records "
+        "what was trained)",
+    )
+    train.add_argument("--out", default="models", help="parent of the model directory")
+    train.add_argument("--name", help="model directory name (default: ALGO-SCENARIO-SEED)")
+    add_seed(train, 0, "training seed, a whole number >= 0")
+    train.add_argument(
+        "--overwrite", action="store_true", help="replace an existing model directory"
+    )
+    train.add_argument(
+        "--big-loss",
+        default="4",
+        help="lost frames that make a decision; a list such as 4,20,40 draws one per episode",
+    )
+    train.add_argument(
+        "--noise",
+        default="blob-bursts",
+        help="detection noise: default, blob-bursts, blob-near, blob-independent, view-edge, "
+        "pan-limited",
+    )
+    train.add_argument("--decision-interval", type=int, help="also decide every N steps")
+    train.add_argument("--max-cycles", type=int, default=3000, help="env steps per episode")
+    train.add_argument("--ray-address", help="rllib-ppo: join this Ray cluster")
+    add_progress(train)
+    train.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        type=param,
+        metavar="KEY=VALUE",
+        help="algorithm setting, e.g. learning_rate=0.0003 (repeatable)",
+    )
+    train.set_defaults(func=_train)
