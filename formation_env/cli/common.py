@@ -28,11 +28,13 @@ PROG = "formation-env"
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Shows ``(default: X)`` after an option's help, unless there is none or it says so."""
+    """Shows ``(default: X)`` after an option's help, unless there is none or it gives one."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        if action.default in (None, False, [], argparse.SUPPRESS) or "default" in text:
+        shown = action.default
+        none = shown is None or shown is False or shown == [] or shown == argparse.SUPPRESS
+        if none or "(default" in text:
             return text
         return super()._get_help_string(action) or text
 
