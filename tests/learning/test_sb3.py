@@ -44,7 +44,8 @@ def test_training_writes_a_model_directory(models: dict[str, Path], algo: str) -
     assert data["scenario"] == "aibo-diamond"
     assert data["course"] is None
     assert data["env"] == {**DEFAULT_ENV, **FAST_ENV}
-    assert data["timesteps"] == 256
+    # What was trained: ppo's rollouts of n_steps=128 per robot are 512 choices each.
+    assert data["timesteps"] == (256 if algo == "maskable-ppo" else 512)
     assert data["seed"] == 0
     assert data["train_time_s"] > 0
     assert read_config(folder).algo == algo
@@ -208,16 +209,18 @@ def test_retraining_replaces_the_directory_and_checkpoints(tmp_path: Path) -> No
     folder = tmp_path / "m"
     folder.mkdir()
     (folder / "stale.txt").write_text("old")
+    settings: dict[str, Any] = {"timesteps": 16, "out": tmp_path, "name": "m", "env": FAST_ENV}
+    with pytest.raises(ScenarioError, match="overwrite") as refused:
+        train("maskable-ppo", progress=False, **settings)
+    assert refused.value.field == "out" and (folder / "stale.txt").exists()
     out = train(
         "maskable-ppo",
-        timesteps=16,
-        out=tmp_path,
-        name="m",
         progress=False,
-        env=FAST_ENV,
+        overwrite=True,
         n_steps=16,
         batch_size=16,
         checkpoint_every=8,
+        **settings,
     )
     assert out == folder
     names = {p.name for p in folder.iterdir()}

@@ -764,3 +764,24 @@ def test_a_list_of_thresholds_draws_one_per_episode_from_the_seed() -> None:
     assert again == drawn
     with pytest.raises(ScenarioError, match="big_loss"):
         Reassignment("aibo-diamond", big_loss=())
+
+
+# ------------------------------------------------------------------------ 10. rendering
+@pytest.mark.parametrize("cls", [TargetReassignmentEnv, ParallelTargetReassignmentEnv])
+def test_renders_through_the_underlying_env(cls: Any) -> None:
+    pytest.importorskip("pygame")
+    env = cls(big_loss=BIG, max_cycles=400, render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert env.render_mode == "rgb_array" and "rgb_array" in env.metadata["render_modes"]
+    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.any()
+    assert cls(big_loss=BIG, max_cycles=400).render() is None
+
+
+def test_gymnasium_make_passes_the_render_mode() -> None:
+    pytest.importorskip("pygame")
+    import gymnasium
+
+    env = gymnasium.make("formation_env/TargetReassignment-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    assert env.render().ndim == 3
