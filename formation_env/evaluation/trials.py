@@ -11,13 +11,9 @@ rows come back in the order of the trials.
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
-import multiprocessing
-import signal
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,6 +21,7 @@ from formation_env.baselines import LEADER_KEYS, METRIC_KEYS, run_scripted
 from formation_env.baselines.batch import run_scripted_batch
 from formation_env.baselines.episode import EpisodeResult
 from formation_env.errors import ScenarioError
+from formation_env.evaluation.workers import BACKENDS, check_backend, map_rows
 from formation_env.scenario import Scenario
 from formation_env.world.noise import NOISE_MODELS, noise_model
 
@@ -41,9 +38,6 @@ __all__ = [
     "run_trial_batch",
     "run_trials",
 ]
-
-BACKENDS: tuple[str, ...] = ("local", "ray")
-"""Values of ``backend`` in :func:`run_trials`."""
 
 PER_ROBOT_KEYS: tuple[str, ...] = (
     "position_error_mm",
@@ -223,7 +217,7 @@ def _row(trial: Trial, result: EpisodeResult) -> dict[str, Any]:
         "message_loss": trial.message_loss,
         "noise": trial.noise,
         "max_cycles": trial.max_cycles,
-        "policy_params": json.dumps(params, sort_keys=True, default=str),
+        "policy_params": json.dumps(params, sort_keys=True, default=str, allow_nan=False),
         "focus": trial.focus,
     }
     for key in METRIC_KEYS:
@@ -248,18 +242,6 @@ def robot_columns(
         for name in robots
         for key in PER_ROBOT_KEYS
     }
-
-
-def check_backend(workers: Any, backend: Any) -> None:
-    """Check the ``workers`` and ``backend`` arguments of :func:`run_trials`.
-
-    Raises:
-        ScenarioError: ``workers`` is not a whole number >= 1 or ``backend`` is unknown.
-    """
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ScenarioError("workers", f"must be an integer of at least 1, got {workers!r}")
-    if backend not in BACKENDS:
-        raise ScenarioError("backend", f"must be one of {', '.join(BACKENDS)}, got {backend!r}")
 
 
 def run_trials(
@@ -326,115 +308,3 @@ def _batches(trials: list[Trial], size: int, workers: int) -> list[list[int]]:
     if workers > 1 and len(groups) < workers:
         size = min(size, max(1, math.ceil(len(trials) / workers)))
     return [ids[k : k + size] for ids in groups.values() for k in range(0, len(ids), size)]
-
-
-def map_rows(
-    function: Callable[[Any], Any],
-    items: Sequence[Any],
-    workers: int = 1,
-    backend: str = "local",
-    progress: bool | None = True,
-    *,
-    ray_address: str | None = None,
-    unit: str = "trial",
-) -> list[Any]:
-    """``[function(item) for item in items]``, serially, in spawned processes or as Ray tasks.
-
-    What :func:`run_trials` does for :func:`run_trial`, for any picklable,
-    module-level ``function`` whose result depends only on its item (so the
-    rows are the same whatever ``workers`` and ``backend``).
-
-    Raises:
-        ScenarioError: ``workers`` below 1 or an unknown ``backend``.
-    """
-    check_backend(workers, backend)
-    items = list(items)
-    if not items:
-        return []
-    if backend == "ray":
-        return _run_ray(function, items, workers, progress, ray_address, unit)
-    if workers == 1:
-        return list(_progress(map(function, items), len(items), progress, unit))
-    context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(
-        max_workers=min(workers, len(items)), mp_context=context, initializer=_ignore_interrupts
-    )
-    try:
-        rows = list(_progress(pool.map(function, items), len(items), progress, unit))
-    except BaseException:
-        _stop(pool)
-        raise
-    pool.shutdown()
-    return rows
-
-
-def _ignore_interrupts() -> None:
-    """Make a worker ignore Ctrl-C: the parent stops the workers (and reports it once)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _stop(pool: ProcessPoolExecutor) -> None:
-    """Stop ``pool`` now: cancel the queued items and end the workers running one."""
-    workers = multiprocessing.active_children()
-    pool.shutdown(wait=False, cancel_futures=True)
-    for worker in workers:
-        worker.terminate()
-    for worker in workers:
-        worker.join()
-
-
-def _progress(
-    rows: Iterator[Any], total: int, show: bool | None, unit: str = "trial"
-) -> Iterator[Any]:
-    """``rows``, with a tqdm bar over ``total`` items unless ``show`` is false.
-
-    ``show=None`` draws the bar only when standard error is a terminal.
-    """
-    if show is False:
-        return rows
-    bar: Iterator[Any] = _tqdm()(
-        rows, total=total, desc=_plural(unit), unit=unit, disable=None if show is None else False
-    )
-    return bar
-
-
-def _plural(unit: str) -> str:
-    return f"{unit}es" if unit.endswith("h") else f"{unit}s"
-
-
-def _tqdm() -> Any:
-    """The progress bar class of tqdm, untyped (tqdm ships no type information)."""
-    return importlib.import_module("tqdm.auto").tqdm
-
-
-def _run_ray(
-    function: Callable[[Any], Any],
-    items: list[Any],
-    workers: int,
-    progress: bool | None,
-    address: str | None,
-    unit: str = "trial",
-) -> list[Any]:
-    """Run ``function`` on ``items`` as Ray tasks and gather the rows in order."""
-    ray: Any = importlib.import_module("ray")
-    if not ray.is_initialized():
-        if address is None:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        else:
-            ray.init(address=address)
-    remote = ray.remote(num_cpus=1)(function)
-    refs = [remote.remote(item) for item in items]
-    try:
-        if progress is not False:
-            disable = None if progress is None else False
-            with _tqdm()(total=len(refs), desc=_plural(unit), unit=unit, disable=disable) as bar:
-                pending = list(refs)
-                while pending:
-                    done, pending = ray.wait(pending, num_returns=1)
-                    bar.update(len(done))
-        rows: list[Any] = ray.get(refs)
-    except KeyboardInterrupt:
-        for ref in refs:
-            ray.cancel(ref, force=True)
-        raise
-    return rows
