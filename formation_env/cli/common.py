@@ -73,14 +73,18 @@ def json_text(data: Any) -> str:
 
 
 def param(text: str) -> tuple[str, Any]:
-    """``KEY=VALUE`` with VALUE read as JSON when it parses (numbers, true), else text."""
+    """``KEY=VALUE`` with VALUE read as strict JSON when it parses (numbers, true), else text."""
     key, sep, value = text.partition("=")
     if not sep or not key:
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
     try:
-        return key, json.loads(value)
-    except json.JSONDecodeError:
+        return key, json.loads(value, parse_constant=_no_constant)
+    except ValueError:  # not JSON, or NaN/Infinity: the text itself
         return key, value
+
+
+def _no_constant(name: str) -> None:
+    raise ValueError(f"{name} is not a number JSON allows")
 
 
 def whole_numbers(text: str, option: str) -> list[int]:
