@@ -198,7 +198,7 @@ def test_show_an_unknown_name_lists_presets_and_robot_types(
 ) -> None:
     status, _, err = _cli(capsys, "show", "robot")
     assert status == 2 and err.count("\n") == 1
-    assert "aibo-diamond" in err and "type4-printed" in err
+    assert "aibo-diamond" in err and "robot types are type1" in err
 
 
 def test_no_nan_reaches_json(capsys: pytest.CaptureFixture[str]) -> None:

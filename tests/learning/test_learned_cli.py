@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +39,9 @@ def test_train_trains_the_timesteps_asked_and_records_them(tmp_path: Path, algo:
         algo, timesteps=200, out=tmp_path, progress=False, env=FAST_ENV, log=lines.append, **TINY
     )
     assert read_config(folder).timesteps == 200
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(folder.stat().st_mode) == 0o777 & ~umask  # not mkdtemp's 0o700
     assert load_policy(folder).model.num_timesteps == 200  # type: ignore[attr-defined]
     assert len(lines) == 1 and lines[0].startswith("training 200 timesteps; expect at least")
     assert "estimate" in lines[0] and "decisions/s" in lines[0]

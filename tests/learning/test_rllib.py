@@ -86,11 +86,15 @@ def test_loaded_policy_chooses_allowed_slots(model: Path) -> None:
 
 def test_retraining_replaces_the_model_directory(model: Path) -> None:
     (model / "stale").write_text("old")
+    with pytest.raises(ScenarioError, match="overwrite"):
+        train("rllib-ppo", "aibo-diamond", timesteps=100, out=model.parent, env=FAST_ENV)
+    assert (model / "stale").exists()
     again = train(
         "rllib-ppo",
         "aibo-diamond",
         timesteps=100,
         out=model.parent,
+        overwrite=True,
         progress=False,
         env=FAST_ENV,
         train_batch_size_per_learner=100,
