@@ -81,7 +81,7 @@ def _robot_type_yaml(name: str) -> str:
     from formation_env.presets import line
     from formation_env.scenario_io import scenario_to_dict
 
-    types: dict[str, Any] = scenario_to_dict(line(1, robot_type=name))["robot_types"]
+    types: dict[str, Any] = scenario_to_dict(line(1, 10_000, name))["robot_types"]
     return yaml.safe_dump(types, sort_keys=False, default_flow_style=None, width=100)
 
 

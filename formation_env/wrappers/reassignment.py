@@ -134,6 +134,8 @@ class Reassignment:
         self._draw = np.random.default_rng()
         self.controller = FormationController(self.env)
         self.decision_interval = decision_interval
+        self.on_step: Callable[[], None] | None = None
+        """Called after every env step (e.g. to grab a rendered frame); ``None``: nothing."""
         self.weights = (float(connected_weight), float(formation_weight))
         self._update = additive_update(Fraction(table_step).limit_denominator(10**6))
         self.base: MonitoringMultigraph = self.env.monitoring_multigraph
@@ -146,8 +148,6 @@ class Reassignment:
         self.observation_size = self.num_slots * len(SLOT_FEATURES) + len(ROBOT_FEATURES)
         self._limits = sensor_limits(scenario_, self.n, self.sensors)
         self.done = True
-        self.on_step: Callable[[], None] | None = None
-        """Called after every env step (e.g. to grab a rendered frame); ``None``: nothing."""
 
     # ------------------------------------------------------------------ episode
     def reset(self, seed: int | None = None) -> float:
