@@ -63,14 +63,13 @@ def _presets(args: argparse.Namespace) -> int:
     from formation_env.presets import ROBOT_TYPES, describe, preset_names
 
     names = preset_names()
-    width = max(len(n) for n in [*names, *ROBOT_TYPES])
-    print("Presets (formation-env show PRESET prints one as a scenario file):")
+    width = max(len(n) for n in names)
     for name in names:
-        print(f"  {name.ljust(width)}  {describe(name)}")
+        print(f"{name.ljust(width)}  {describe(name)}")
     print()
-    print("Robot types (formation-env show TYPE prints one as in a scenario's robot_types):")
-    for name in ROBOT_TYPES:
-        print(f"  {name}")
+    print(f"robot types: {', '.join(ROBOT_TYPES)}")
+    print("(formation-env show NAME prints a preset as a scenario file, a robot type as in")
+    print("a scenario's robot_types)")
     return 0
 
 

@@ -180,9 +180,9 @@ def test_presets_lists_robot_types_and_show_prints_each(
     from formation_env.presets import preset
 
     status, out, _ = _cli(capsys, "presets")
-    assert status == 0 and "Robot types" in out
-    listed = out.split("Robot types", 1)[1].split()
-    assert set(ROBOT_TYPES) <= set(listed)
+    assert status == 0 and out.startswith("aibo-diamond ")
+    listed = out.split("robot types: ", 1)[1].splitlines()[0].split(", ")
+    assert listed == list(ROBOT_TYPES)
     reference = scenario_to_dict(preset("aibo-diamond"))["robot_types"]
     for name in ROBOT_TYPES:
         status, out, err = _cli(capsys, "show", name)
