@@ -4,7 +4,9 @@
 :mod:`formation_env.wrappers.target_reassignment` and writes a model
 directory; :func:`load_policy` reads one back as a :class:`LearnedPolicy`
 that picks a slot from an observation and a mask, which is what
-``formation-env compare`` runs.
+``formation-env compare`` and ``formation-env run`` run
+(:func:`formation_env.learning.episode.run_learned`); both take a model
+directory or its ``model.zip``.
 
 ======================  ========================================================
 ``maskable-ppo``        sb3-contrib ``MaskablePPO`` on the single-agent

@@ -28,6 +28,10 @@ given to :func:`~formation_env.learning.train`):
 ``device``         ``"cpu"``   a small MLP gains nothing from a GPU
 =================  ==========  =====================================================
 
+Unless ``n_steps`` is given it is lowered to fit the timesteps asked for (and
+``batch_size`` to fit the rollout), so a short run trains what was asked; the
+timesteps trained are recorded in ``config.json``.
+
 Options of this module, not of the algorithm: ``n_envs`` (env copies, default
 1) and ``checkpoint_every`` (save ``checkpoints/model_<steps>_steps.zip``
 every this many timesteps, default ``None``: never). Progress bars need
