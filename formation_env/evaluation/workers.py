@@ -64,13 +64,14 @@ def map_rows(
     if workers == 1:
         return list(_progress(map(function, items), len(items), progress, unit))
     context = multiprocessing.get_context("spawn")
+    others = set(multiprocessing.active_children())
     pool = ProcessPoolExecutor(
         max_workers=min(workers, len(items)), mp_context=context, initializer=_ignore_interrupts
     )
     try:
         rows = list(_progress(pool.map(function, items), len(items), progress, unit))
     except BaseException:
-        _stop(pool)
+        _stop(pool, others)
         raise
     pool.shutdown()
     return rows
@@ -81,9 +82,9 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _stop(pool: ProcessPoolExecutor) -> None:
-    """Stop ``pool`` now: cancel the queued items and end the workers running one."""
-    workers = multiprocessing.active_children()
+def _stop(pool: ProcessPoolExecutor, others: set[Any]) -> None:
+    """Stop ``pool`` now: cancel the queued items and end its workers (not the ``others``)."""
+    workers = [p for p in multiprocessing.active_children() if p not in others]
     pool.shutdown(wait=False, cancel_futures=True)
     for worker in workers:
         worker.terminate()
