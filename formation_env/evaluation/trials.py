@@ -11,12 +11,9 @@ rows come back in the order of the trials.
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
-import multiprocessing
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -24,6 +21,7 @@ from formation_env.baselines import LEADER_KEYS, METRIC_KEYS, run_scripted
 from formation_env.baselines.batch import run_scripted_batch
 from formation_env.baselines.episode import EpisodeResult
 from formation_env.errors import ScenarioError
+from formation_env.evaluation.workers import BACKENDS, check_backend, map_rows
 from formation_env.scenario import Scenario
 from formation_env.world.noise import NOISE_MODELS, noise_model
 
@@ -40,9 +38,6 @@ __all__ = [
     "run_trial_batch",
     "run_trials",
 ]
-
-BACKENDS: tuple[str, ...] = ("local", "ray")
-"""Values of ``backend`` in :func:`run_trials`."""
 
 PER_ROBOT_KEYS: tuple[str, ...] = (
     "position_error_mm",
@@ -222,7 +217,7 @@ def _row(trial: Trial, result: EpisodeResult) -> dict[str, Any]:
         "message_loss": trial.message_loss,
         "noise": trial.noise,
         "max_cycles": trial.max_cycles,
-        "policy_params": json.dumps(params, sort_keys=True, default=str),
+        "policy_params": json.dumps(params, sort_keys=True, default=str, allow_nan=False),
         "focus": trial.focus,
     }
     for key in METRIC_KEYS:
@@ -249,23 +244,11 @@ def robot_columns(
     }
 
 
-def check_backend(workers: Any, backend: Any) -> None:
-    """Check the ``workers`` and ``backend`` arguments of :func:`run_trials`.
-
-    Raises:
-        ScenarioError: ``workers`` is not a whole number >= 1 or ``backend`` is unknown.
-    """
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ScenarioError("workers", f"must be an integer of at least 1, got {workers!r}")
-    if backend not in BACKENDS:
-        raise ScenarioError("backend", f"must be one of {', '.join(BACKENDS)}, got {backend!r}")
-
-
 def run_trials(
     trials: Sequence[Trial],
     workers: int = 1,
     backend: str = "local",
-    progress: bool = True,
+    progress: bool | None = True,
     *,
     ray_address: str | None = None,
     batch_size: int = 64,
@@ -279,7 +262,8 @@ def run_trials(
         backend: ``"local"`` (:class:`~concurrent.futures.ProcessPoolExecutor`
             with spawned processes) or ``"ray"`` (one Ray task per trial; Ray
             is imported only here and initialised only when it is not yet).
-        progress: Show a tqdm progress bar over the trials.
+        progress: Show a tqdm progress bar over the trials (``None``: only when
+            standard error is a terminal).
         ray_address: Address of a Ray cluster to join (``None``: start a local one).
         batch_size: Trials of the same settings (all but seed and labels) run
             as one batch of up to this many teams (:func:`run_trial_batch`);
@@ -324,79 +308,3 @@ def _batches(trials: list[Trial], size: int, workers: int) -> list[list[int]]:
     if workers > 1 and len(groups) < workers:
         size = min(size, max(1, math.ceil(len(trials) / workers)))
     return [ids[k : k + size] for ids in groups.values() for k in range(0, len(ids), size)]
-
-
-def map_rows(
-    function: Callable[[Any], Any],
-    items: Sequence[Any],
-    workers: int = 1,
-    backend: str = "local",
-    progress: bool = True,
-    *,
-    ray_address: str | None = None,
-    unit: str = "trial",
-) -> list[Any]:
-    """``[function(item) for item in items]``, serially, in spawned processes or as Ray tasks.
-
-    What :func:`run_trials` does for :func:`run_trial`, for any picklable,
-    module-level ``function`` whose result depends only on its item (so the
-    rows are the same whatever ``workers`` and ``backend``).
-
-    Raises:
-        ScenarioError: ``workers`` below 1 or an unknown ``backend``.
-    """
-    check_backend(workers, backend)
-    items = list(items)
-    if not items:
-        return []
-    if backend == "ray":
-        return _run_ray(function, items, workers, progress, ray_address, unit)
-    if workers == 1:
-        return list(_progress(map(function, items), len(items), progress, unit))
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(items)), mp_context=context) as pool:
-        return list(_progress(pool.map(function, items), len(items), progress, unit))
-
-
-def _progress(rows: Iterator[Any], total: int, show: bool, unit: str = "trial") -> Iterator[Any]:
-    """``rows``, with a tqdm bar over ``total`` items when ``show``."""
-    if not show:
-        return rows
-    bar: Iterator[Any] = _tqdm()(rows, total=total, desc=_plural(unit), unit=unit)
-    return bar
-
-
-def _plural(unit: str) -> str:
-    return f"{unit}es" if unit.endswith("h") else f"{unit}s"
-
-
-def _tqdm() -> Any:
-    """The progress bar class of tqdm, untyped (tqdm ships no type information)."""
-    return importlib.import_module("tqdm.auto").tqdm
-
-
-def _run_ray(
-    function: Callable[[Any], Any],
-    items: list[Any],
-    workers: int,
-    progress: bool,
-    address: str | None,
-    unit: str = "trial",
-) -> list[Any]:
-    """Run ``function`` on ``items`` as Ray tasks and gather the rows in order."""
-    ray: Any = importlib.import_module("ray")
-    if not ray.is_initialized():
-        if address is None:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        else:
-            ray.init(address=address)
-    remote = ray.remote(num_cpus=1)(function)
-    refs = [remote.remote(item) for item in items]
-    if progress:
-        with _tqdm()(total=len(refs), desc=_plural(unit), unit=unit) as bar:
-            pending = list(refs)
-            while pending:
-                done, pending = ray.wait(pending, num_returns=1)
-                bar.update(len(done))
-    rows: list[Any] = ray.get(refs)
-    return rows

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from fractions import Fraction
 from typing import Any
 
@@ -134,6 +134,8 @@ class Reassignment:
         self._draw = np.random.default_rng()
         self.controller = FormationController(self.env)
         self.decision_interval = decision_interval
+        self.on_step: Callable[[], None] | None = None
+        """Called after every env step (e.g. to grab a rendered frame); ``None``: nothing."""
         self.weights = (float(connected_weight), float(formation_weight))
         self._update = additive_update(Fraction(table_step).limit_denominator(10**6))
         self.base: MonitoringMultigraph = self.env.monitoring_multigraph
@@ -210,6 +212,8 @@ class Reassignment:
         while not self.pending and not self.done:
             actions = self.controller.act(self.observations)
             self.observations, _, terms, truncs, self.infos = self.env.step(actions)
+            if self.on_step is not None:
+                self.on_step()
             self.recorder.record(self.infos)
             self.steps += 1
             team = next(iter(self.infos.values()))["team"]
