@@ -175,3 +175,19 @@ def test_demo_writes_graphs(capsys, tmp_path):
 )
 def test_format_exact(value, text):
     assert format_exact(value) == text
+
+
+@pytest.mark.parametrize(
+    ("suffix", "magic"), [(".png", b"\x89PNG"), (".pdf", b"%PDF"), (".svg", b"<?xml")]
+)
+def test_draw_writes_the_format_its_suffix_names(capsys, tmp_path, suffix, magic):
+    target = tmp_path / f"graph{suffix}"
+    status, _, _ = run(capsys, "draw", "aibo-diamond", "-o", str(target))
+    assert status == 0 and target.read_bytes()[: len(magic)] == magic
+    assert [p.name for p in tmp_path.iterdir()] == [target.name]
+
+
+def test_draw_refuses_other_suffixes_leaving_nothing(capsys, tmp_path):
+    status, _, err = run(capsys, "draw", "aibo-diamond", "-o", str(tmp_path / "graph.jpg"))
+    assert status == 2 and err.startswith("formation-env: error: --output:")
+    assert not list(tmp_path.iterdir())

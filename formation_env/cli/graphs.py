@@ -101,12 +101,14 @@ def _show(args: argparse.Namespace) -> int:
 
 def _draw(args: argparse.Namespace) -> int:
     from formation_env.graphs.control import control_graph
-    from formation_env.graphs.drawing import save_drawing
+    from formation_env.graphs.drawing import DRAWING_FORMATS, save_drawing
     from formation_env.graphs.multigraph import monitoring_multigraph
 
     output = Path(args.output)
-    if output.suffix.lower() != ".png":
-        raise ScenarioError("--output", f"expected a .png file name, got {args.output!r}")
+    if output.suffix.lower().lstrip(".") not in DRAWING_FORMATS:
+        raise ScenarioError(
+            "--output", f"expected a .png, .pdf or .svg file name, got {args.output!r}"
+        )
     check_output(output, "--output", directory=False)
     scenario = resolve_scenario(args.scenario)
     graph = control_graph(
@@ -153,7 +155,10 @@ def add_graph_commands(sub: Any) -> None:
     draw = sub.add_parser("draw", help="draw the control graph to a PNG image")
     draw.add_argument("scenario", help=_SCENARIO_HELP)
     draw.add_argument(
-        "-o", "--output", required=True, help="image file (.png; missing directories are created)"
+        "-o",
+        "--output",
+        required=True,
+        help="image file (.png, .pdf or .svg; missing directories are created)",
     )
     draw.add_argument("--leader", help="leader name (default: the scenario's, else selected)")
     draw.add_argument(

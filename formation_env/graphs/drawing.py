@@ -35,6 +35,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from formation_env.errors import ScenarioError
 from formation_env.files import save_figure_file
 from formation_env.graphs.control import ControlGraph, resolve_robot
 from formation_env.graphs.multigraph import MonitoringMultigraph
@@ -46,6 +47,7 @@ if TYPE_CHECKING:
 __all__ = [
     "CONTROL_EDGE",
     "COVERAGE",
+    "DRAWING_FORMATS",
     "LEADER",
     "MONITORING_EDGE",
     "ROBOT",
@@ -65,6 +67,9 @@ ROBOT = "robot"
 """``gid`` of each robot body."""
 COVERAGE = "coverage"
 """``gid`` of each coverage wedge."""
+
+DRAWING_FORMATS = ("png", "pdf", "svg")
+"""The file formats :func:`save_drawing` writes, chosen by the file's suffix."""
 
 _INSTALL_HINT = 'drawing needs matplotlib: pip install "formation-env[viz]"'
 _LEADER_COLOUR = "crimson"
@@ -394,7 +399,7 @@ def save_drawing(
     dpi: int = 120,
     **kwargs: Any,
 ) -> Path:
-    """Draw a control graph (or a multi-graph) into a PNG file, atomically.
+    """Draw a control graph (or a multi-graph) into a PNG, PDF or SVG file, atomically.
 
     The figure is rendered on an Agg canvas outside pyplot (no window, nothing
     left open) into a temporary file beside ``path``, which then replaces
@@ -403,13 +408,20 @@ def save_drawing(
     Args:
         graph: A :class:`ControlGraph` (drawn by :func:`draw_control_graph`) or
             a :class:`MonitoringMultigraph` (by :func:`draw_multigraph`).
-        path: Destination ``.png`` file; its directory must exist.
+        path: Destination file; its suffix (``.png``, ``.pdf`` or ``.svg``)
+            chooses the format. Its directory must exist.
         dpi: Resolution.
         **kwargs: Passed to the drawing function.
 
     Returns:
         The path written.
+
+    Raises:
+        ScenarioError: ``path`` has another suffix.
     """
+    kind = Path(path).suffix.lower().lstrip(".")
+    if kind not in DRAWING_FORMATS:
+        raise ScenarioError("path", f"expected a .png, .pdf or .svg file, got {str(path)!r}")
     _matplotlib()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -422,6 +434,6 @@ def save_drawing(
     else:
         draw_multigraph(graph, ax, **kwargs)
     try:
-        return save_figure_file(figure, Path(path), format="png", dpi=dpi, bbox_inches="tight")
+        return save_figure_file(figure, Path(path), format=kind, dpi=dpi, bbox_inches="tight")
     finally:
         figure.clear()
