@@ -152,7 +152,7 @@ def add_graph_commands(sub: Any) -> None:
     show.add_argument("name", help="preset name or robot type name (see presets)")
     show.set_defaults(func=_show)
 
-    draw = sub.add_parser("draw", help="draw the control graph to a PNG image")
+    draw = sub.add_parser("draw", help="draw the control graph to an image (PNG, PDF or SVG)")
     draw.add_argument("scenario", help=_SCENARIO_HELP)
     draw.add_argument(
         "-o",
