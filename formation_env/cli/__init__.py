@@ -43,6 +43,7 @@ from formation_env.cli.evaluation import add_evaluation_commands
 from formation_env.cli.graphs import add_graph_commands
 from formation_env.cli.training import add_training_commands
 from formation_env.errors import ScenarioError
+from formation_env.interrupts import kept_interrupts
 
 __all__ = ["PROG", "build_parser", "main"]
 
@@ -96,7 +97,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
         args = parser.parse_args(arguments)
         options = args.options
-        status: int = args.func(args)
+        with kept_interrupts():
+            status: int = args.func(args)
     except ScenarioError as error:
         return _fail(f"error: {_as_option(error, options)}")
     except BrokenPipeError:

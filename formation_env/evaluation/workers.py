@@ -17,6 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 from formation_env.errors import ScenarioError
+from formation_env.interrupts import kept_interrupts, raise_if_interrupted
 
 __all__ = ["BACKENDS", "check_backend", "map_rows"]
 
@@ -61,20 +62,28 @@ def map_rows(
         return []
     if backend == "ray":
         return _run_ray(function, items, workers, progress, ray_address, unit)
-    if workers == 1:
-        return list(_progress(map(function, items), len(items), progress, unit))
-    context = multiprocessing.get_context("spawn")
-    others = set(multiprocessing.active_children())
-    pool = ProcessPoolExecutor(
-        max_workers=min(workers, len(items)), mp_context=context, initializer=_ignore_interrupts
-    )
-    try:
-        rows = list(_progress(pool.map(function, items), len(items), progress, unit))
-    except BaseException:
-        _stop(pool, others)
-        raise
-    pool.shutdown()
-    return rows
+    with kept_interrupts():
+        if workers == 1:
+            return list(_progress(_serial(function, items), len(items), progress, unit))
+        pool = ProcessPoolExecutor(
+            max_workers=min(workers, len(items)),
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_ignore_interrupts,
+        )
+        try:
+            rows = list(_progress(pool.map(function, items), len(items), progress, unit))
+        except BaseException:
+            _stop(pool)
+            raise
+        pool.shutdown()
+        return rows
+
+
+def _serial(function: Callable[[Any], Any], items: list[Any]) -> Iterator[Any]:
+    """``map(function, items)``, raising a Ctrl-C that a C callback swallowed after each item."""
+    for item in items:
+        yield function(item)
+        raise_if_interrupted()
 
 
 def _ignore_interrupts() -> None:
@@ -82,14 +91,22 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _stop(pool: ProcessPoolExecutor, others: set[Any]) -> None:
-    """Stop ``pool`` now: cancel the queued items and end its workers (not the ``others``)."""
-    workers = [p for p in multiprocessing.active_children() if p not in others]
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Stop ``pool`` now: drop the queued items and end its worker processes.
+
+    Python 3.14 has :meth:`ProcessPoolExecutor.terminate_workers` for this;
+    before it, the pool's own table of its processes is the only complete list
+    (a snapshot of the children can miss a worker the pool starts meanwhile).
+    """
+    processes = list(getattr(pool, "_processes", {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
-    for worker in workers:
-        worker.terminate()
-    for worker in workers:
-        worker.join()
+    terminate = getattr(pool, "terminate_workers", None)
+    if terminate is not None:
+        terminate()
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join()
 
 
 def _progress(

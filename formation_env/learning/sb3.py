@@ -60,6 +60,7 @@ import numpy.typing as npt
 
 from formation_env.errors import ScenarioError
 from formation_env.files import check_output, new_directory
+from formation_env.interrupts import kept_interrupts, raise_if_interrupted
 from formation_env.learning import TrainConfig
 
 if TYPE_CHECKING:
@@ -244,8 +245,10 @@ def train_sb3(
                 callbacks.append(
                     _progress_callback(total, disable=None if progress is None else False)
                 )
+            callbacks.append(_interrupt_callback())
             try:
-                model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks))
+                with kept_interrupts():
+                    model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks))
             except (ValueError, AssertionError) as error:
                 if not options:
                     raise
@@ -304,6 +307,18 @@ def _estimate(env: Any, total: int, *, masked: bool, seconds: float = 0.5) -> st
         f"training {total} timesteps; expect at least {duration} "
         f"(an estimate: the env runs {rate:.0f} decisions/s here, the network updates add to it)"
     )
+
+
+def _interrupt_callback() -> Any:
+    """A callback that stops training with a Ctrl-C that a C callback swallowed."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _Interrupts(BaseCallback):
+        def _on_step(self) -> bool:
+            raise_if_interrupted()
+            return True
+
+    return _Interrupts()
 
 
 def _progress_callback(total: int, disable: bool | None) -> Any:
