@@ -36,6 +36,7 @@ from formation_env.graphs import (
     select_leader,
     social_control_graph,
 )
+from formation_env.graphs.allocation import Allocation, allocate
 from formation_env.presets import preset, preset_names
 from formation_env.registration import register_envs
 from formation_env.scenario import (
@@ -91,6 +92,7 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "Allocation",
     "AttributeWeights",
     "ControlGraph",
     "CostEntry",
@@ -109,6 +111,7 @@ __all__ = [
     "UnknownAgentError",
     "__version__",
     "affected_set",
+    "allocate",
     "control_graph",
     "enumerate_control_graphs",
     "env",
