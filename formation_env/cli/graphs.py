@@ -1,4 +1,4 @@
-"""The graph subcommands: ``graph``, ``presets``, ``show``, ``draw`` and ``demo``."""
+"""The graph subcommands: ``graph``, ``allocate``, ``presets``, ``show``, ``draw`` and ``demo``."""
 
 from __future__ import annotations
 
@@ -57,6 +57,46 @@ def _graph(args: argparse.Namespace) -> int:
     edges = [[e.source, e.target, e.sensor, format_exact(e.weight)] for e in mg.edges()]
     print(table(edges, ["source", "target", "sensor", "weight"]))
     return 0
+
+
+def _allocate(args: argparse.Namespace) -> int:
+    from formation_env.graphs.allocation import allocate
+
+    scenario = resolve_scenario(args.scenario)
+    result = allocate(scenario, leader=args.leader)
+    if args.json:
+        print(json_text(result.to_json()))
+        return 0
+    chosen = "given" if (args.leader or scenario.leader) else "selected"
+    search = "exact" if result.exact else "local search, not proven best"
+    print(
+        f"{scenario.name}: leader {result.leader} ({chosen}), "
+        f"total cost {format_exact(result.total_cost)}, total hops {result.total_hops} ({search})"
+    )
+    print()
+    rows = [
+        [robot.name, robot.type, str(place), *(str(v) for v in robot.position), edge]
+        for robot, place, edge in zip(
+            result.scenario.robots,
+            result.places.values(),
+            _edge_texts(result.control_graph),
+            strict=True,
+        )
+    ]
+    unit = scenario.length_unit
+    print(table(rows, ["robot", "type", "place", f"x ({unit})", f"y ({unit})", "follows"]))
+    return 0
+
+
+def _edge_texts(graph: Any) -> list[str]:
+    """Per robot, ``target with sensor, path cost C, H hops``, or ``(leader)``."""
+    texts = ["(leader)"] * len(graph.target)
+    names = graph.multigraph.names
+    for e in graph.edges():
+        texts[names.index(e.follower)] = (
+            f"{e.target} with {e.sensor}, path cost {format_exact(e.path_cost)}, hops {e.hops}"
+        )
+    return texts
 
 
 def _presets(args: argparse.Namespace) -> int:
@@ -131,7 +171,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def add_graph_commands(sub: Any) -> None:
-    """Add ``graph``, ``presets``, ``show``, ``draw`` and ``demo`` to the subparsers ``sub``."""
+    """Add ``graph``, ``allocate``, ``presets``, ``show``, ``draw`` and ``demo`` to ``sub``."""
     graph = sub.add_parser("graph", help="compute the control graph of a scenario or preset")
     graph.add_argument("scenario", help=_SCENARIO_HELP)
     graph.add_argument("--leader", help="leader name (default: the scenario's, else selected)")
@@ -144,6 +184,18 @@ def add_graph_commands(sub: Any) -> None:
         "--json", action="store_true", help="print the JSON object of the format document"
     )
     graph.set_defaults(func=_graph)
+
+    allocate = sub.add_parser(
+        "allocate", help="put the robots on the places of a scenario at the least control cost"
+    )
+    allocate.add_argument("scenario", help=_SCENARIO_HELP)
+    allocate.add_argument(
+        "--leader", help="name of the robot that must lead (default: the scenario's, else selected)"
+    )
+    allocate.add_argument(
+        "--json", action="store_true", help="print the JSON object of the format document"
+    )
+    allocate.set_defaults(func=_allocate)
 
     presets = sub.add_parser("presets", help="list the presets and the robot types")
     presets.set_defaults(func=_presets)
