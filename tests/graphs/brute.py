@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 from fractions import Fraction
 
-from formation_env.graphs.control import ControlGraph
+from formation_env.errors import NoLegalControlGraphError
+from formation_env.graphs.control import ControlGraph, control_graph
 from formation_env.graphs.enumeration import enumerate_control_graphs
-from formation_env.graphs.multigraph import MonitoringMultigraph
+from formation_env.graphs.leader import select_leader
+from formation_env.graphs.multigraph import MonitoringMultigraph, monitoring_multigraph
+from formation_env.scenario import Formation, Scenario
 
 
 def all_graphs(mg: MonitoringMultigraph, leader: int) -> list[ControlGraph]:
@@ -23,3 +28,33 @@ def brute_labels(mg: MonitoringMultigraph, leader: int) -> list[tuple[Fraction, 
         best = min((g.path_cost[v], g.hops[v]) for g in graphs)  # type: ignore[type-var]
         result.append(best)  # type: ignore[arg-type]
     return result
+
+
+def brute_allocation(
+    scenario: Scenario, leader: str | None
+) -> tuple[tuple[Fraction, int], list[int]] | None:
+    """The least (sum C + lead cost, sum H) over every permutation, first in lexicographic order.
+
+    Returns ``None`` when no permutation has a legal control graph.
+    """
+    best = None
+    robots = scenario.robots
+    for perm in itertools.permutations(range(len(robots))):
+        team = tuple(
+            dataclasses.replace(r, position=robots[p].position)
+            for r, p in zip(robots, perm, strict=True)
+        )
+        mg = monitoring_multigraph(scenario.with_changes(formation=Formation(team)))
+        try:
+            if leader is None:
+                costs = select_leader(mg).costs
+            else:
+                lead = scenario.formation.index(leader)
+                graph = control_graph(mg, lead)
+                costs = {lead: (graph.path_cost_sum, sum(graph.hops))}  # type: ignore[arg-type]
+        except NoLegalControlGraphError:
+            continue
+        objective = min(costs.values())
+        if best is None or objective < best[0]:
+            best = objective, list(perm)
+    return best
