@@ -48,6 +48,7 @@ bench: install
 	$(BIN)/python benchmarks/bench_graph.py
 	$(BIN)/python benchmarks/bench_env.py
 	$(BIN)/python benchmarks/bench_vector.py
+	$(BIN)/python benchmarks/bench_allocation.py
 
 # Mutation testing of the modules that decide results ([tool.mutmut] in
 # pyproject.toml); long (hours on two cores), resumable, not part of `test`.

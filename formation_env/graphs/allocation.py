@@ -109,11 +109,14 @@ def allocate(
             ``leader``; without either, the leader is selected per allocation).
         exact: ``True``: branch and bound, proven best; ``False``: the local
             search; ``None`` (default): exact for teams of up to
-            :data:`EXACT_LIMIT` robots. The local search starts from the
-            file's allocation and repeatedly makes the best swap of the places
-            of two robots of different classes (interchangeable robots: one
-            type, one marker), ties to the least list of places, until no swap
-            improves; each step costs ``O(N**5)``.
+            :data:`EXACT_LIMIT` robots. The local search starts from each of
+            the ``N`` cyclic shifts of the file's allocation (robot ``i`` at
+            place ``i + s`` mod ``N``) and repeatedly makes the best swap of
+            the places of two robots of different classes (interchangeable
+            robots: one type, one marker), ties to the least list of places,
+            until no swap improves; an illegal allocation counts as worse
+            than any legal one, and as better the fewer robots cannot reach
+            a leader. It keeps the best end; each step costs ``O(N**5)``.
 
     Returns:
         The allocation; interchangeable robots always get increasing places in
@@ -142,28 +145,33 @@ def allocate(
 
 
 def _local_search(tables: AllocationTables) -> tuple[int, np.ndarray]:
-    """Best-swap descent from the file's allocation, on (key, canonical places)."""
+    """Best-swap descents from the ``N`` cyclic shifts of the file's allocation; the best end."""
     n = len(tables.robot_class)
-    classes = tables.robot_class.tolist()
     scratch = np.empty((n, n), dtype=np.int64)
+    ends = [_descent(tables, (np.arange(n) + shift) % n, scratch) for shift in range(n)]
+    key, places = min(ends)
+    return key, np.array(places, dtype=np.int64)
 
-    def score(place_of: np.ndarray) -> tuple[int, list[int]]:
-        return tables.key(place_of, scratch), tables.canonical(place_of)
 
-    current = np.arange(n, dtype=np.int64)
-    best = score(current)
+def _descent(
+    tables: AllocationTables, start: np.ndarray, scratch: np.ndarray
+) -> tuple[int, list[int]]:
+    """Best-swap descent on (key, canonical places) from ``start``."""
+    classes = tables.robot_class.tolist()
+    current = start.astype(np.int64)
+    best = tables.key(current, scratch), tables.canonical(current)
     while True:
-        move = None
-        for i, j in itertools.combinations(range(n), 2):
+        moved = False
+        for i, j in itertools.combinations(range(len(classes)), 2):
             if classes[i] == classes[j]:
                 continue
             current[[i, j]] = current[[j, i]]
-            candidate = score(current)
+            candidate = tables.key(current, scratch), tables.canonical(current)
             current[[i, j]] = current[[j, i]]
             if candidate < best:
-                best, move = candidate, (i, j)
-        if move is None:
-            return best[0], np.array(best[1], dtype=np.int64)
+                best, moved = candidate, True
+        if not moved:
+            return best
         current = np.array(best[1], dtype=np.int64)
 
 

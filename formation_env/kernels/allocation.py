@@ -12,8 +12,8 @@ class and place, so that an allocation only assembles its edges:
 
 An allocation is ``place_of[i]``, the place of robot ``i``. Its *key* packs the
 objective ``(sum of C(v) + lead cost, sum of H(v))`` of its best legal leader
-into ``cost * N**2 + hops`` (``N`` robots, so ``hops < N**2``); :data:`NO_KEY`
-means that no leader gives a legal control graph. Labels toward every leader
+into ``cost * N**2 + hops`` (``N`` robots, so ``hops < N**2``); a key of at
+least :data:`NO_KEY` means that no leader gives a legal control graph. Labels toward every leader
 come from one Floyd-Warshall pass on the packed weights ``w * N + 1``, as in
 :mod:`formation_env.graphs.labels`; the caller checks beforehand that every key
 fits in int64.
@@ -28,7 +28,7 @@ from numba import njit
 __all__ = ["NO_KEY", "allocation_key", "best_allocation"]
 
 NO_KEY = 2**62
-"""The key of an allocation without a legal control graph."""
+"""The least key of an allocation without a legal control graph."""
 
 _NO_PATH = 2**61
 
@@ -47,7 +47,11 @@ def allocation_key(
     can_lead: BoolArray,
     scratch: IntArray,
 ) -> int:
-    """The packed objective of one allocation (:data:`NO_KEY` when it has no legal leader).
+    """The packed objective of one allocation.
+
+    Without a legal leader, the key is :data:`NO_KEY` plus the fewest robots
+    that cannot reach a robot that may lead (``N`` when none may), so that a
+    local search can move towards legal allocations.
 
     Args:
         place_of: Place of each robot.
@@ -88,25 +92,24 @@ def allocation_key(
                 via = dpk + d[k, q]
                 if via < d[p, q]:
                     d[p, q] = via
-    best = NO_KEY
+    best = NO_KEY + n
     for leader in range(n):
         c = at[leader]
         if not can_lead[c]:
             continue
         cost = lead_cost[c]
         hops = 0
-        legal = True
+        missing = 0
         for v in range(n):
             x = d[v, leader]
             if x >= _NO_PATH:
-                legal = False
-                break
-            cost += x // n
-            hops += x % n
-        if legal:
-            key = cost * n * n + hops
-            if key < best:
-                best = key
+                missing += 1
+            else:
+                cost += x // n
+                hops += x % n
+        key = NO_KEY + missing if missing else cost * n * n + hops
+        if key < best:
+            best = key
     return best
 
 
@@ -137,7 +140,7 @@ def best_allocation(
     least lead cost and one hop per follower.
 
     Returns:
-        ``(key, place_of, visited)``: the best key (:data:`NO_KEY` if none), its
+        ``(key, place_of, visited)``: the best key (:data:`NO_KEY` if none is legal), its
         allocation and the number of complete allocations evaluated.
     """
     n = len(robot_class)
