@@ -192,7 +192,8 @@ def _graph_of(scenario: Scenario, leader: str | None) -> tuple[Objective, Contro
         if leader is not None:
             graph = control_graph(mg, leader)
             lead_cost = extension_fields(scenario, scenario.formation.index(leader))[1]
-            return (graph.path_cost_sum + lead_cost, sum(graph.hops)), graph  # type: ignore[arg-type]
+            hops = sum(h for h in graph.hops if h is not None)
+            return (graph.path_cost_sum + lead_cost, hops), graph
         selection = select_leader(mg)
     except NoLegalControlGraphError:
         return None
