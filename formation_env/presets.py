@@ -95,8 +95,10 @@ def _table(attribute: str, rows: str) -> SensorTable:
 
 
 def _sensor(name: str, distance: str, field_of_view: str, pan: str) -> Sensor:
-    tables = zip(ATTRIBUTES, (distance, field_of_view, pan), strict=True)
-    return Sensor(name, *(_table(attribute, rows) for attribute, rows in tables))
+    d, f, p = (
+        _table(a, rows) for a, rows in zip(ATTRIBUTES, (distance, field_of_view, pan), strict=True)
+    )
+    return Sensor(name, d, f, p)
 
 
 _TYPE4_PANS_PRINTED = (

@@ -29,6 +29,7 @@ from formation_env.world.config import Course
 __all__ = [
     "ATTRIBUTES",
     "LENGTH_UNITS",
+    "WEIGHT_KEYS",
     "AttributeWeights",
     "CostEntry",
     "Formation",
@@ -41,6 +42,9 @@ __all__ = [
 
 ATTRIBUTES = ("distance", "field_of_view", "pan")
 """The three cost attributes of a sensor table, in the order of the format."""
+
+WEIGHT_KEYS = (*ATTRIBUTES, "marker")
+"""The keys of ``attribute_weights``: the three table attributes and the marker costs."""
 
 LENGTH_UNITS: Mapping[str, float] = FrozenMapping({"mm": 1e-3, "cm": 1e-2, "m": 1.0})
 """Length units a scenario may use, with their size in metres."""
@@ -113,12 +117,17 @@ class Sensor:
         distance: Distance table, in the scenario's length unit.
         field_of_view: Field-of-view table, degrees from the sensor's axis.
         pan: Pan table, degrees of the sensor's axis from the robot's heading.
+        marker_costs: Extra cost of monitoring a robot by its marker colour:
+            each edge of this sensor to a robot carrying marker ``m`` weighs
+            ``attribute_weights.marker * marker_costs[m]`` more; infinity
+            removes those edges. Markers not listed cost nothing.
     """
 
     name: str
     distance: SensorTable
     field_of_view: SensorTable
     pan: SensorTable
+    marker_costs: Mapping[str, Decimal] = field(default_factory=lambda: FrozenMapping({}))
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -127,20 +136,41 @@ class Sensor:
             table = getattr(self, attribute)
             if not isinstance(table, SensorTable):
                 _set(self, attribute, SensorTable(attribute, tuple(table)))
+        costs = self.marker_costs
+        if not isinstance(costs, Mapping):
+            raise ScenarioError("marker_costs", f"expected a mapping of markers, got {costs!r}")
+        checked = {}
+        for marker, cost in costs.items():
+            if not isinstance(marker, str) or not marker:
+                raise ScenarioError(
+                    f"marker_costs.{marker}", f"a marker is a non-empty name, got {marker!r}"
+                )
+            checked[marker] = parse_cost(cost, f"marker_costs.{marker}")
+        _set(self, "marker_costs", FrozenMapping(checked))
 
 
 @dataclass(frozen=True)
 class RobotType:
-    """A kind of robot: its body radius and its sensors.
+    """A kind of robot: its body radius, its sensors, how it may move and lead.
 
     Attributes:
         radius: Body radius in the scenario's length unit; also the radius
             within which the body occludes a sight line (0: only exactly on it).
         sensors: The sensors; a sensor's position in this tuple breaks the last tie.
+        reverse: Whether it can drive backwards. When false it cannot follow a
+            robot behind it: it has no edge to a robot at a bearing beyond
+            ±90 degrees (exactly ±90 is kept).
+        can_lead: Whether it may lead; leader selection skips it when false.
+        lead_cost: Exact non-negative cost added to its sum of path costs
+            (or of edge weights, socially) when it is compared as a candidate
+            leader; never part of a control graph's total cost.
     """
 
     sensors: tuple[Sensor, ...]
     radius: Decimal = Decimal(0)
+    reverse: bool = True
+    can_lead: bool = True
+    lead_cost: Decimal = Decimal(0)
 
     def __post_init__(self) -> None:
         _set(self, "sensors", tuple(self.sensors))
@@ -148,6 +178,13 @@ class RobotType:
         if radius < 0:
             raise ScenarioError("radius", f"must be non-negative, got {self.radius!r}")
         _set(self, "radius", radius)
+        for flag in ("reverse", "can_lead"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ScenarioError(flag, f"expected true or false, got {getattr(self, flag)!r}")
+        lead_cost = to_decimal(self.lead_cost, "lead_cost")
+        if lead_cost < 0:
+            raise ScenarioError("lead_cost", f"must be non-negative, got {self.lead_cost!r}")
+        _set(self, "lead_cost", lead_cost)
         names = [s.name for s in self.sensors]
         for k, name in enumerate(names):
             if name in names[:k]:
@@ -163,11 +200,14 @@ class Robot:
         type: Name of its robot type.
         position: ``(x, y)`` in the scenario's length unit; x points in the
             direction of movement and y to the left (ROS REP 103).
+        marker: Its marker colour (any name), or ``None``; sensors may price
+            monitoring it by colour (:attr:`Sensor.marker_costs`).
     """
 
     name: str
     type: str
     position: tuple[Decimal, Decimal]
+    marker: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -187,18 +227,25 @@ class Robot:
             raise ScenarioError(
                 "position", f"expected two finite numbers, got {list(position)!r}"
             ) from None
+        if self.marker is not None and (not isinstance(self.marker, str) or not self.marker):
+            raise ScenarioError("marker", f"expected a marker name, got {self.marker!r}")
 
 
 @dataclass(frozen=True)
 class AttributeWeights:
-    """The ``w_i`` of ``weight(e) = sum_i w_i * cost(i)`` (thesis Section 3.1)."""
+    """The ``w_i`` of ``weight(e) = sum_i w_i * cost(i)`` (thesis Section 3.1).
+
+    ``marker`` weighs the marker cost of the edge's target
+    (:attr:`Sensor.marker_costs`), an extension of the thesis's future work.
+    """
 
     distance: Decimal = Decimal(1)
     field_of_view: Decimal = Decimal(1)
     pan: Decimal = Decimal(1)
+    marker: Decimal = Decimal(1)
 
     def __post_init__(self) -> None:
-        for attribute in ATTRIBUTES:
+        for attribute in WEIGHT_KEYS:
             value = to_decimal(getattr(self, attribute), attribute)
             if value < 0:
                 raise ScenarioError(attribute, f"must be non-negative, got {value}")
@@ -301,8 +348,19 @@ class Scenario:
                     f"unknown robot type {robot.type!r}; "
                     f"known types are {sorted(self.robot_types)}",
                 )
+        able = [r.name for r in self.formation.robots if self.robot_types[r.type].can_lead]
+        if not able:
+            raise ScenarioError(
+                "leader", "no robot can lead: the type of every robot says can_lead: false"
+            )
         if self.leader is not None:
-            self.formation.index(self.leader, "leader")
+            lead = self.formation.robots[self.formation.index(self.leader, "leader")]
+            if self.leader not in able:
+                raise ScenarioError(
+                    "leader",
+                    f"{self.leader!r} cannot lead: its robot type {lead.type!r} says "
+                    f"can_lead: false",
+                )
 
     @property
     def robots(self) -> tuple[Robot, ...]:

@@ -38,6 +38,7 @@ from formation_env.intervals import Interval, format_decimal, to_decimal
 from formation_env.scenario import (
     ATTRIBUTES,
     LENGTH_UNITS,
+    WEIGHT_KEYS,
     AttributeWeights,
     CostEntry,
     Formation,
@@ -70,6 +71,7 @@ _SCENARIO_KEYS = {
     "description",
     "course",
 }
+_ROBOT_KEYS = {"name", "type", "position"}
 _COURSE_KEYS = {"name", "waypoints", "speed", "obstacles", "tolerance", "margin"}
 
 
@@ -117,20 +119,30 @@ def _table(value: Any, field: str, attribute: str) -> SensorTable:
 
 
 def _sensor(value: Any, field: str) -> Sensor:
-    value = _mapping(value, field, {"name", *ATTRIBUTES}, {"name", *ATTRIBUTES})
+    value = _mapping(value, field, {"name", "marker_costs", *ATTRIBUTES}, {"name", *ATTRIBUTES})
     tables = {a: _table(value[a], f"{field}.{a}", a) for a in ATTRIBUTES}
+    marker_costs = value.get("marker_costs", {})
     with _within(field):
-        return Sensor(value["name"], **tables)
+        return Sensor(value["name"], **tables, marker_costs=marker_costs)
+
+
+_ROBOT_TYPE_KEYS = {"radius", "sensors", "reverse", "can_lead", "lead_cost"}
 
 
 def _robot_type(value: Any, field: str) -> RobotType:
-    value = _mapping(value, field, {"radius", "sensors"}, {"sensors"})
+    value = _mapping(value, field, _ROBOT_TYPE_KEYS, {"sensors"})
     sensors = tuple(
         _sensor(s, f"{field}.sensors[{k}]")
         for k, s in enumerate(_list(value["sensors"], f"{field}.sensors"))
     )
     with _within(field):
-        return RobotType(sensors, value.get("radius", 0))
+        return RobotType(
+            sensors,
+            value.get("radius", 0),
+            reverse=value.get("reverse", True),
+            can_lead=value.get("can_lead", True),
+            lead_cost=value.get("lead_cost", 0),
+        )
 
 
 def scenario_from_dict(data: Any) -> Scenario:
@@ -147,11 +159,13 @@ def scenario_from_dict(data: Any) -> Scenario:
     robots = []
     for i, robot in enumerate(_list(data["robots"], "robots")):
         where = f"robots[{i}]"
-        robot = _mapping(robot, where, {"name", "type", "position"}, {"name", "type", "position"})
+        robot = _mapping(robot, where, {*_ROBOT_KEYS, "marker"}, _ROBOT_KEYS)
         with _within(where):
-            robots.append(Robot(robot["name"], robot["type"], robot["position"]))
+            robots.append(
+                Robot(robot["name"], robot["type"], robot["position"], robot.get("marker"))
+            )
     weights_data = _mapping(
-        data.get("attribute_weights", {}) or {}, "attribute_weights", set(ATTRIBUTES), set()
+        data.get("attribute_weights", {}) or {}, "attribute_weights", set(WEIGHT_KEYS), set()
     )
     with _within("attribute_weights"):
         weights = AttributeWeights(**{k: v for k, v in weights_data.items()})
@@ -275,26 +289,37 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     def table(t: SensorTable) -> list[dict[str, Any]]:
         return [{"range": str(e.range), "cost": _number(e.cost)} for e in t.entries]
 
+    def sensor(s: Sensor) -> dict[str, Any]:
+        data: dict[str, Any] = {"name": s.name, **{a: table(getattr(s, a)) for a in ATTRIBUTES}}
+        if s.marker_costs:
+            data["marker_costs"] = {m: _number(c) for m, c in s.marker_costs.items()}
+        return data
+
+    def robot_type(t: RobotType) -> dict[str, Any]:
+        data: dict[str, Any] = {"radius": _number(t.radius)}
+        if not t.reverse:
+            data["reverse"] = False
+        if not t.can_lead:
+            data["can_lead"] = False
+        if t.lead_cost:
+            data["lead_cost"] = _number(t.lead_cost)
+        data["sensors"] = [sensor(s) for s in t.sensors]
+        return data
+
+    def robot(r: Robot) -> dict[str, Any]:
+        data = {"name": r.name, "type": r.type, "position": [_number(v) for v in r.position]}
+        return data if r.marker is None else {**data, "marker": r.marker}
+
     data: dict[str, Any] = {"name": scenario.name}
     if scenario.description:
         data["description"] = scenario.description
     data["length_unit"] = scenario.length_unit
-    data["attribute_weights"] = {
-        a: _number(getattr(scenario.attribute_weights, a)) for a in ATTRIBUTES
-    }
-    data["robot_types"] = {
-        name: {
-            "radius": _number(t.radius),
-            "sensors": [
-                {"name": s.name, **{a: table(getattr(s, a)) for a in ATTRIBUTES}} for s in t.sensors
-            ],
-        }
-        for name, t in scenario.robot_types.items()
-    }
-    data["robots"] = [
-        {"name": r.name, "type": r.type, "position": [_number(v) for v in r.position]}
-        for r in scenario.robots
-    ]
+    weights = scenario.attribute_weights
+    data["attribute_weights"] = {a: _number(getattr(weights, a)) for a in ATTRIBUTES}
+    if weights.marker != 1:
+        data["attribute_weights"]["marker"] = _number(weights.marker)
+    data["robot_types"] = {name: robot_type(t) for name, t in scenario.robot_types.items()}
+    data["robots"] = [robot(r) for r in scenario.robots]
     if scenario.leader is not None:
         data["leader"] = scenario.leader
     if scenario.objective != "individual":
@@ -334,7 +359,7 @@ def _represent_list(dumper: yaml.SafeDumper, value: list[Any]) -> yaml.Node:
 
 
 def _represent_dict(dumper: yaml.SafeDumper, value: dict[str, Any]) -> yaml.Node:
-    flow = set(value) in ({"range", "cost"}, {"name", "type", "position"})
+    flow = set(value) in ({"range", "cost"}, _ROBOT_KEYS, {*_ROBOT_KEYS, "marker"})
     return dumper.represent_mapping("tag:yaml.org,2002:map", value.items(), flow_style=flow)
 
 
