@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.intervals import Interval, decimal_places
-from formation_env.scenario import AttributeWeights, RobotType, Scenario
+from formation_env.scenario import WEIGHT_KEYS, AttributeWeights, RobotType, Scenario
 
 __all__ = [
     "FormationGeometry",
@@ -233,7 +233,10 @@ _BEYOND = 4**300
 
 
 def cost_places(scenario: Scenario) -> int:
-    """Decimal places of the exact weights: those of the costs plus those of the ``w_i``."""
+    """Decimal places of the exact weights: those of the costs plus those of the ``w_i``.
+
+    Marker costs count among the costs and the marker weight among the ``w_i``.
+    """
     costs = [
         e.cost
         for name in {r.type for r in scenario.robots}
@@ -241,10 +244,15 @@ def cost_places(scenario: Scenario) -> int:
         for table in (s.distance, s.field_of_view, s.pan)
         for e in table.usable
     ]
+    costs += [
+        c
+        for name in {r.type for r in scenario.robots}
+        for s in scenario.robot_types[name].sensors
+        for c in s.marker_costs.values()
+        if c.is_finite()
+    ]
     weights = scenario.attribute_weights
-    w_places = max(
-        decimal_places(getattr(weights, a)) for a in ("distance", "field_of_view", "pan")
-    )
+    w_places = max(decimal_places(getattr(weights, a)) for a in WEIGHT_KEYS)
     return max((decimal_places(c) for c in costs), default=0) + w_places
 
 

@@ -7,6 +7,12 @@ range holds the distance and whose ``P + F`` arc holds the bearing (mod 360).
 Edges whose sight line passes within the body radius of a third robot that
 lies strictly between the two are removed (occlusion).
 
+Two extensions of the thesis's future work change edges: a sensor's marker
+cost for the target's marker colour, times the marker weight, is added to the
+edge weight (an infinite one removes the edge), and a robot type that cannot
+drive backwards has no edge to a target behind it (bearing beyond ±90°,
+decided exactly as ``dx < 0`` on the scaled coordinates).
+
 Weights are exact: every weight is the integer ``weight[e]`` in units of
 ``1 / scale``. Everything is vectorised with numpy; for large formations only
 pairs within sensor reach are examined (a k-d tree finds them).
@@ -38,11 +44,14 @@ from formation_env.graphs.geometry import (
     bearings,
     compile_scenario,
 )
+from formation_env.graphs.occlusion import occluded
 from formation_env.scenario import Scenario
 
 __all__ = ["MonitoringEdge", "MonitoringMultigraph", "monitoring_multigraph"]
 
 IntArray = npt.NDArray[np.int64]
+Part = tuple[IntArray, IntArray, IntArray, npt.NDArray[Any]]
+"""Edges of one robot type: source, target, sensor position, weight numerators."""
 _DENSE_LIMIT = 64
 _CAP = 2**62
 
@@ -212,15 +221,26 @@ def monitoring_multigraph(scenario: Scenario, *, occlusion: bool = True) -> Moni
     compiled = compile_scenario(scenario)
     places = compiled.cost_places
     robots = scenario.robots
-    parts: list[tuple[IntArray, IntArray, IntArray, npt.NDArray[Any]]] = []
+    markers = sorted({r.marker for r in robots if r.marker is not None})
+    marker_of = np.array(
+        [len(markers) if r.marker is None else markers.index(r.marker) for r in robots],
+        dtype=np.int64,
+    )
+    parts: list[Part] = []
     for type_name in dict.fromkeys(r.type for r in robots):
         options = compiled.options[type_name]
         if len(options.sensor) == 0:
             continue
         members = np.array([i for i, r in enumerate(robots) if r.type == type_name], dtype=np.int64)
         i, j = _candidate_pairs(geometry, members, options.max_reach)
+        if not scenario.robot_types[type_name].reverse:
+            # |bearing| > 90 degrees exactly when the target is behind: dx < 0 (exact integers).
+            ahead = geometry.coords[j, 0] >= geometry.coords[i, 0]
+            i, j = i[ahead], j[ahead]
         if len(i):
-            parts.append(_edges_of_type(geometry, options, i, j))
+            part = _edges_of_type(geometry, options, i, j)
+            extra = _marker_extras(scenario, type_name, places, markers)
+            parts.append(part if extra is None else _add_marker_costs(part, extra, marker_of))
     if parts:
         source = np.concatenate([p[0] for p in parts])
         target = np.concatenate([p[1] for p in parts])
@@ -238,7 +258,7 @@ def monitoring_multigraph(scenario: Scenario, *, occlusion: bool = True) -> Moni
         source = target = sensor = np.zeros(0, dtype=np.int64)
         weight = np.zeros(0, dtype=np.int64)
     if occlusion and len(source) and len(robots) > 2:
-        keep = ~_occluded(geometry, source, target)
+        keep = ~occluded(geometry, source, target)
         source, target, sensor, weight = source[keep], target[keep], sensor[keep], weight[keep]
     return MonitoringMultigraph(scenario, source, target, sensor, weight, 10**places, geometry)
 
@@ -291,91 +311,36 @@ def _edges_of_type(
     return i[pair], j[pair], options.present[column], weight
 
 
-def _occluded(
-    geometry: FormationGeometry, source: IntArray, target: IntArray
-) -> npt.NDArray[np.bool_]:
-    """For each edge, whether a third robot's body blocks the sight line (Algorithm 2)."""
-    first = np.ones(len(source), dtype=bool)
-    first[1:] = (source[1:] != source[:-1]) | (target[1:] != target[:-1])
-    pair_of_edge = np.cumsum(first) - 1
-    pi, pj = source[first], target[first]
-    c, radii = geometry.coords, geometry.radii
-    if len(c) <= _DENSE_LIMIT:
-        # Every robot against every pair: (pairs, robots) arrays.
-        ox, oy = c[pi, 0][:, None], c[pi, 1][:, None]
-        blocked = _blocks(
-            c[None, :, 0] - ox,
-            c[None, :, 1] - oy,
-            c[pj, 0][:, None] - ox,
-            c[pj, 1][:, None] - oy,
-            radii[None, :],
-        )
-        blocked_pair = blocked.any(axis=1)
-    else:
-        rep, h = _nearby_occluders(geometry, pi, pj)
-        i, j = pi[rep], pj[rep]
-        blocked = _blocks(
-            c[h, 0] - c[i, 0], c[h, 1] - c[i, 1], c[j, 0] - c[i, 0], c[j, 1] - c[i, 1], radii[h]
-        )
-        blocked_pair = np.zeros(len(pi), dtype=bool)
-        blocked_pair[rep[blocked]] = True
-    result: npt.NDArray[np.bool_] = np.asarray(blocked_pair)[pair_of_edge]
-    return result
+def _marker_extras(
+    scenario: Scenario, type_name: str, places: int, markers: list[str]
+) -> npt.NDArray[Any] | None:
+    """Per (sensor, marker) the weighted marker cost in units of ``10**-places``; -1 removes.
 
-
-def _nearby_occluders(
-    geometry: FormationGeometry, pi: IntArray, pj: IntArray
-) -> tuple[IntArray, IntArray]:
-    """(pair index, robot) combinations with the robot close enough to the source to block."""
-    from scipy.spatial import cKDTree
-
-    pos = geometry.positions
-    length = np.hypot(*(pos[pj] - pos[pi]).T)
-    reach = np.zeros(len(pos))
-    np.maximum.at(reach, pi, length)
-    max_radius = float(max(geometry.radii.tolist())) / 10**geometry.places
-    sources = np.unique(pi)
-    tree = cKDTree(pos)
-    radius = (reach[sources] + max_radius) * (1 + 1e-9) + 1e-9
-    neighbours = tree.query_ball_point(pos[sources], r=radius)
-    lists: list[npt.NDArray[np.int64]] = [np.zeros(0, dtype=np.int64)] * len(pos)
-    for s, nb in zip(sources.tolist(), neighbours, strict=True):
-        lists[s] = np.asarray(nb, dtype=np.int64)
-    counts = np.array([len(lists[s]) for s in pi.tolist()], dtype=np.int64)
-    rep = np.repeat(np.arange(len(pi)), counts)
-    h = (
-        np.concatenate([lists[s] for s in pi.tolist()])
-        if counts.sum()
-        else np.zeros(0, dtype=np.int64)
-    )
-    return rep, h
-
-
-def _blocks(
-    ax: npt.NDArray[Any],
-    ay: npt.NDArray[Any],
-    bx: npt.NDArray[Any],
-    by: npt.NDArray[Any],
-    r: npt.NDArray[Any],
-) -> npt.NDArray[np.bool_]:
-    """Whether a robot at offset ``a`` from the source blocks the sight line to offset ``b``.
-
-    It blocks when its projection falls strictly inside the segment and its
-    centre is closer than its radius ``r`` to the line (exactly on it when
-    ``r`` is 0). Offsets are exact scaled integers; arrays broadcast.
+    The last column is for robots without a marker (0). ``None`` when no
+    sensor of the type prices a marker that some robot carries.
     """
-    dot = ax * bx + ay * by
-    length2 = bx * bx + by * by
-    cross = ax * by - ay * bx
-    between = (dot > 0) & (dot < length2)
-    # distance < r  <=>  cross^2 < r^2 |b|^2, decided in floats and re-checked exactly near ties.
-    lhs = cross.astype(np.float64) ** 2
-    rhs = r.astype(np.float64) ** 2 * length2.astype(np.float64)
-    close = np.where(r > 0, lhs < rhs, cross == 0)
-    near = between & (r > 0) & (np.abs(lhs - rhs) <= 1e-9 * np.maximum(lhs, rhs))
-    if near.any():
-        shape = close.shape
-        cross_b, r_b, length2_b = (np.broadcast_to(x, shape) for x in (cross, r, length2))
-        for index in zip(*np.nonzero(near), strict=True):
-            close[index] = int(cross_b[index]) ** 2 < int(r_b[index]) ** 2 * int(length2_b[index])
-    return np.asarray(between & close, dtype=bool)
+    sensors = scenario.robot_types[type_name].sensors
+    if not any(m in s.marker_costs for s in sensors for m in markers):
+        return None
+    w = scenario.attribute_weights.marker * Decimal(10) ** places
+    rows = [
+        [
+            -1 if not (c := s.marker_costs.get(m, Decimal(0))).is_finite() else int(w * c)
+            for m in markers
+        ]
+        + [0]
+        for s in sensors
+    ]
+    return _int_array([v for row in rows for v in row]).reshape(len(sensors), len(markers) + 1)
+
+
+def _add_marker_costs(part: Part, extra: npt.NDArray[Any], marker_of: IntArray) -> Part:
+    """Add each edge's marker cost (by sensor and target marker) to its weight; drop ``inf``."""
+    source, target, sensor, weight = part
+    add = extra[sensor, marker_of[target]]
+    keep = add >= 0
+    if weight.dtype == object or add.dtype == object:
+        total = _int_array([int(a) + int(b) for a, b in zip(weight[keep], add[keep], strict=True)])
+    else:
+        total = _int_array((weight[keep] + add[keep]).tolist())
+    return source[keep], target[keep], sensor[keep], total

@@ -19,6 +19,12 @@ Python loops and no numpy:
   Dijkstra per candidate leader, then the least sum of path costs, then of
   hops, then the lowest id.
 
+The scenario format's extensions of the thesis's future work are written in
+the same loops: Algorithm 1 skips targets behind (``|theta| > 90``) a robot
+that cannot reverse and adds the sensor's weighted marker cost of the target
+(``inf``: no edge); Algorithm 5 tries only robots that may lead and adds each
+candidate's lead cost to its sum of path costs.
+
 Everything is exact. Costs and coordinates are :class:`~fractions.Fraction`
 values of the scenario's decimals; distances are compared through squared
 distances; occlusion uses exact dot and cross products. A bearing is a
@@ -48,7 +54,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from decimal import Decimal
 from fractions import Fraction
 from typing import NamedTuple
@@ -166,25 +172,31 @@ def _multigraph_generate(scenario: Scenario, sources: Collection[int] | None) ->
         name: [_regions(sensor, weights) for sensor in robot_type.sensors]
         for name, robot_type in scenario.robot_types.items()
     }
+    w_marker = Fraction(weights.marker)
     edges: list[Edge] = []
     for i in range(len(robots)):
         if sources is not None and i not in sources:
             continue
+        robot_type = scenario.robot_types[robots[i].type]
         sensors = regions[robots[i].type]
         for j in range(len(robots)):
             if j == i:
                 continue
             dx = positions[j][0] - positions[i][0]
             dy = positions[j][1] - positions[i][1]
-            squared = dx * dx + dy * dy
             theta = _bearing(dx, dy)
+            if not robot_type.reverse and abs(theta) > 90:
+                continue  # it cannot drive backwards to follow a robot behind it
+            squared = dx * dx + dy * dy
+            marker = robots[j].marker
             for k, options in enumerate(sensors):
                 best: Fraction | None = None
                 for option in options:
                     if _covers(option, squared, theta) and (best is None or option.cost < best):
                         best = option.cost
-                if best is not None:
-                    edges.append((i, j, k, best))
+                extra = robot_type.sensors[k].marker_costs.get(marker, 0) if marker else 0
+                if best is not None and Decimal(extra).is_finite():
+                    edges.append((i, j, k, best + w_marker * Fraction(extra)))
     return edges
 
 
@@ -333,25 +345,45 @@ def reference_control_graph(
     return {v: (u, k, w, *walks[v]) for v, (u, k, w) in sorted(chosen.items())}
 
 
+def _leader_terms(
+    graph: Scenario | Sequence[Edge],
+    leaders: Collection[int] | None,
+    lead_costs: Mapping[int, Fraction] | None,
+) -> tuple[Collection[int] | None, Mapping[int, Fraction]]:
+    """Candidates and lead costs: given ones, else those of the scenario's robot types."""
+    if isinstance(graph, Scenario):
+        types = [graph.robot_types[r.type] for r in graph.robots]
+        able = [i for i, t in enumerate(types) if t.can_lead]
+        leaders = able if leaders is None else [i for i in able if i in leaders]
+        if lead_costs is None:
+            lead_costs = {i: Fraction(t.lead_cost) for i, t in enumerate(types)}
+    return leaders, lead_costs or {}
+
+
 def reference_leader_costs(
     graph: Scenario | Sequence[Edge],
     *,
     num_robots: int | None = None,
     occlusion: bool = True,
     leaders: Collection[int] | None = None,
+    lead_costs: Mapping[int, Fraction] | None = None,
 ) -> dict[int, tuple[Fraction, int]]:
-    """Algorithm 5's loop: ``(sum of C(v), sum of H(v))`` of every legal candidate leader.
+    """Algorithm 5's loop: ``(sum of C(v) + lead cost, sum of H(v))`` of every legal candidate.
 
     Args:
         graph: A scenario or the multi-graph edges (as :func:`reference_control_graph`).
         num_robots: Number of robots; required when ``graph`` is a list of edges.
         occlusion: Whether occlusion is removed when ``graph`` is a scenario.
-        leaders: Candidate leader ids to try (the outer loop); ``None`` for all.
+        leaders: Candidate leader ids to try (the outer loop); ``None`` for all
+            (for a scenario: only robots whose type may lead, ``can_lead``).
+        lead_costs: Cost added to each candidate's sum of C (default: none;
+            for a scenario: the ``lead_cost`` of each robot's type).
 
     Returns:
         The sums for each candidate whose control graph is legal, by id.
     """
     n, edges = _as_graph(graph, num_robots, occlusion)
+    leaders, extra = _leader_terms(graph, leaders, lead_costs)
     incoming = _incoming(n, edges)
     costs: dict[int, tuple[Fraction, int]] = {}
     for i in range(n):
@@ -362,7 +394,7 @@ def reference_leader_costs(
             continue
         walks = _evaluate_graph_weight(chosen, i, n)
         costs[i] = (
-            sum((c for c, _ in walks.values()), Fraction(0)),
+            sum((c for c, _ in walks.values()), extra.get(i, Fraction(0))),
             sum(h for _, h in walks.values()),
         )
     return costs
@@ -374,21 +406,24 @@ def reference_select_leader(
     num_robots: int | None = None,
     occlusion: bool = True,
     leaders: Collection[int] | None = None,
+    lead_costs: Mapping[int, Fraction] | None = None,
 ) -> tuple[int, Fraction, int] | None:
-    """Algorithm 5: the legal leader with the least sum of C, then of H, then id.
+    """Algorithm 5: the legal leader with the least sum of C (+ lead cost), then of H, then id.
 
     Args:
         graph: A scenario or the multi-graph edges (as :func:`reference_control_graph`).
         num_robots: Number of robots; required when ``graph`` is a list of edges.
         occlusion: Whether occlusion is removed when ``graph`` is a scenario.
-        leaders: Candidate leader ids to try; ``None`` for all.
+        leaders: Candidate leader ids to try (as :func:`reference_leader_costs`).
+        lead_costs: Cost added to each candidate's sum of C (as
+            :func:`reference_leader_costs`).
 
     Returns:
-        ``(leader id, sum of C(v), sum of H(v))``, or ``None`` when no candidate
-        gives a legal control graph.
+        ``(leader id, sum of C(v) + lead cost, sum of H(v))``, or ``None`` when
+        no candidate gives a legal control graph.
     """
     costs = reference_leader_costs(
-        graph, num_robots=num_robots, occlusion=occlusion, leaders=leaders
+        graph, num_robots=num_robots, occlusion=occlusion, leaders=leaders, lead_costs=lead_costs
     )
     if not costs:
         return None
