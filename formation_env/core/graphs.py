@@ -129,7 +129,11 @@ class TeamGraphs:
             self._sync(team)
 
     def set_leader(self, team: int, v: int) -> None:
-        """In ``team``, robot ``v`` leads and follows no one."""
+        """In ``team``, robot ``v`` leads and follows no one.
+
+        Raises:
+            ScenarioError: ``v``'s robot type says ``can_lead: false`` (field ``leader``).
+        """
         self.states[team].set_leader(v)
         self._sync(team)
 

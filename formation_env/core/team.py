@@ -102,7 +102,11 @@ class TeamControls:
         self._core.set_target(self._team, v, self._graph.agent_id(target, "target"), sensor)
 
     def set_leader(self, leader: str) -> None:
-        """Make ``leader`` the leader: it stops following and drives the course from where it is."""
+        """Make ``leader`` the leader: it stops following and drives the course from where it is.
+
+        Raises:
+            ScenarioError: Unknown agent, or its robot type says ``can_lead: false``.
+        """
         self._core.set_leader(self._team, self._graph.agent_id(leader, "leader"))
 
     def set_control_graph(self, graph: ControlGraph) -> None:

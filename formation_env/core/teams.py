@@ -406,7 +406,11 @@ class TeamBatch:
             self._metrics = None
 
     def set_leader(self, team: int, v: int) -> None:
-        """In ``team``, robot ``v`` leads: it stops following and drives the course from there."""
+        """In ``team``, robot ``v`` leads: it stops following and drives the course from there.
+
+        Raises:
+            ScenarioError: ``v``'s robot type says ``can_lead: false`` (field ``leader``).
+        """
         self.graphs.set_leader(team, v)
         if self._built:
             offset = self.start[v] - self.start[self.graphs.initial.leader]

@@ -18,7 +18,12 @@ import numpy.typing as npt
 
 from formation_env.envs import layout
 from formation_env.errors import ScenarioError, UnknownAgentError
-from formation_env.graphs.control import ControlGraph, evaluate_control_graph, has_cycle
+from formation_env.graphs.control import (
+    ControlGraph,
+    evaluate_control_graph,
+    has_cycle,
+    resolve_leader,
+)
 from formation_env.graphs.multigraph import MonitoringMultigraph
 from formation_env.world.sensing import SensorGeometry
 
@@ -58,7 +63,12 @@ class ControlState:
         self._start = start
 
     def adopt(self, graph: ControlGraph) -> None:
-        """Take every edge and the leader of ``graph``."""
+        """Take every edge and the leader of ``graph``.
+
+        Raises:
+            ScenarioError: Its leader's robot type says ``can_lead: false`` (field ``leader``).
+        """
+        resolve_leader(self.multigraph, graph.leader)
         n = len(self.names)
         self.leader = graph.leader
         self.targets = np.array([-1 if u is None else u for u in graph.target], dtype=np.int64)
@@ -101,7 +111,12 @@ class ControlState:
         return True
 
     def set_leader(self, v: int) -> None:
-        """Robot ``v`` leads and follows no one."""
+        """Robot ``v`` leads and follows no one.
+
+        Raises:
+            ScenarioError: ``v``'s robot type says ``can_lead: false`` (field ``leader``).
+        """
+        resolve_leader(self.multigraph, v)
         self.leader = v
         self.targets[v] = -1
         self._changed()

@@ -42,6 +42,7 @@ __all__ = [
     "evaluate_control_graph",
     "has_cycle",
     "labels",
+    "resolve_leader",
     "resolve_robot",
 ]
 
@@ -192,6 +193,23 @@ def resolve_robot(multigraph: MonitoringMultigraph, robot: int | str, field: str
     return multigraph.scenario.formation.index(robot, field)
 
 
+def resolve_leader(multigraph: MonitoringMultigraph, leader: int | str) -> int:
+    """Id of a leader given by id or name, checking that its robot type may lead.
+
+    Raises:
+        ScenarioError: No such robot, or its type says ``can_lead: false``
+            (field ``leader``).
+    """
+    index = resolve_robot(multigraph, leader)
+    robot = multigraph.scenario.robots[index]
+    if not multigraph.scenario.robot_types[robot.type].can_lead:
+        raise ScenarioError(
+            "leader",
+            f"{robot.name!r} cannot lead: its robot type {robot.type!r} says can_lead: false",
+        )
+    return index
+
+
 def labels(
     multigraph: MonitoringMultigraph, leader: int | str
 ) -> list[tuple[Fraction, int] | None]:
@@ -286,7 +304,8 @@ def control_graph(
 
     Raises:
         NoLegalControlGraphError: No legal control graph exists.
-        ScenarioError: Unknown leader or objective.
+        ScenarioError: Unknown leader or objective, or a leader whose robot
+            type says ``can_lead: false``.
     """
     from formation_env.graphs.leader import select_leader, social_control_graph
 
@@ -298,7 +317,7 @@ def control_graph(
         return social_control_graph(multigraph, leader)
     if leader is None:
         return select_leader(multigraph).control_graph
-    index = resolve_robot(multigraph, leader)
+    index = resolve_leader(multigraph, leader)
     return control_graph_from_labels(multigraph, index, label_matrix(multigraph, [index])[0])
 
 
@@ -319,8 +338,8 @@ def evaluate_control_graph(
         The control graph with per-robot exact path costs (:class:`~fractions.Fraction`,
         as :attr:`ControlGraph.path_cost`) and hops; ``problems`` lists why it
         is not legal (a missing or extra edge, an edge that is not in the
-        multi-graph, a cycle). Path costs are ``None`` for robots that never
-        reach the leader.
+        multi-graph, a cycle, a leader whose type says ``can_lead: false``).
+        Path costs are ``None`` for robots that never reach the leader.
     """
     mg = multigraph
     lead = resolve_robot(mg, leader)
@@ -343,6 +362,9 @@ def evaluate_control_graph(
             problems.append(f"{names[v]} cannot monitor {names[u]} with {sensors[k].name}")
             continue
         chosen[v] = (u, k, int(mg.weight[e]))
+    lead_type = mg.scenario.robots[lead].type
+    if not mg.scenario.robot_types[lead_type].can_lead:
+        problems.append(f"the leader {names[lead]} may not lead ({lead_type} has can_lead: false)")
     missing = [names[v] for v in range(mg.num_robots) if v != lead and v not in chosen]
     if missing:
         problems.append(f"followers without a usable edge: {', '.join(missing)}")
