@@ -9,6 +9,7 @@ a 0.1 grid, so that exact boundary hits are frequent.
 
 from __future__ import annotations
 
+import dataclasses
 from decimal import Decimal
 from fractions import Fraction
 from typing import Any
@@ -17,7 +18,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from formation_env.errors import NoLegalControlGraphError
+from formation_env.errors import NoLegalControlGraphError, ScenarioError
 from formation_env.graphs.control import control_graph
 from formation_env.graphs.leader import select_leader
 from formation_env.graphs.multigraph import MonitoringMultigraph, monitoring_multigraph
@@ -123,20 +124,29 @@ def check_agreement(sc: Scenario, leaders: list[int] | None = None) -> None:
         edges = fast_edges(mg)
         assert edges == reference_multigraph(sc, occlusion), f"occlusion={occlusion}"
     # From here on both sides start from the fast multigraph, to test Algorithms 3-6 alone.
+    types = [sc.robot_type(i) for i in range(n)]
+    able = [i for i in range(n) if types[i].can_lead]
+    lead_costs = {i: Fraction(t.lead_cost) for i, t in enumerate(types)}
     for leader in range(n) if leaders is None else leaders:
+        if leader not in able:
+            with pytest.raises(ScenarioError, match=r"^leader: "):
+                control_graph(mg, leader=sc.names[leader])
+            continue
         expected = reference_control_graph(edges, leader, num_robots=n)
         if len(expected) == n - 1:
             assert fast_control(mg, leader) == (leader, expected), f"leader {leader}"
         else:
             with pytest.raises(NoLegalControlGraphError):
                 control_graph(mg, leader=sc.names[leader])
-    chosen = reference_select_leader(edges, num_robots=n)
+    terms = {"leaders": able, "lead_costs": lead_costs}
+    chosen = reference_select_leader(edges, num_robots=n, **terms)
+    assert chosen == reference_select_leader(sc)
     if chosen is None:
         with pytest.raises(NoLegalControlGraphError):
             select_leader(mg)
         return
     selection = select_leader(mg)
-    assert selection.costs == reference_leader_costs(edges, num_robots=n)
+    assert selection.costs == reference_leader_costs(edges, num_robots=n, **terms)
     assert (selection.leader, *selection.costs[selection.leader]) == chosen
     assert fast_control(mg, None) == (
         chosen[0],
@@ -431,8 +441,12 @@ def sensors(
     return sensor(name, distance, fov_rows, pans)
 
 
+MARKER_COSTS = st.dictionaries(st.sampled_from(["red", "blue"]), COSTS, max_size=2)
+
+
 @st.composite
-def scenarios(draw: st.DrawFn) -> Scenario:
+def scenarios(draw: st.DrawFn, extensions: bool = False) -> Scenario:
+    """Random small scenarios; with ``extensions``, markers, reverse, can_lead and lead costs."""
     coordinate = st.one_of(st.integers(-2, 2).map(Decimal), tenths(-1, 1))
     places = draw(st.lists(st.tuples(coordinate, coordinate), min_size=2, max_size=7, unique=True))
     bearings, distances = exact_offsets(places)
@@ -441,15 +455,41 @@ def scenarios(draw: st.DrawFn) -> Scenario:
         count = draw(st.integers(1, 3))
         radius = draw(st.sampled_from(["0", "0", "0.1", "0.2", "0.3", "0.5", "1"]))
         kinds = tuple(draw(sensors(f"s{k}", bearings, distances)) for k in range(count))
-        types[f"t{t}"] = RobotType(kinds, Decimal(radius))
-    robots = [(draw(st.sampled_from(sorted(types))), x, y) for x, y in places]
+        if not extensions:
+            types[f"t{t}"] = RobotType(kinds, Decimal(radius))
+            continue
+        kinds = tuple(dataclasses.replace(s, marker_costs=draw(MARKER_COSTS)) for s in kinds)
+        types[f"t{t}"] = RobotType(
+            kinds,
+            Decimal(radius),
+            reverse=draw(st.booleans()),
+            can_lead=t == 0 or draw(st.booleans()),
+            lead_cost=Decimal(draw(st.sampled_from(["0", "0.1", "0.15", "2"]))),
+        )
+    names = sorted(types)
+    robots = [(draw(st.sampled_from(names)), x, y) for x, y in places]
+    if not any(types[t].can_lead for t, _, _ in robots):
+        robots[0] = ("t0", *robots[0][1:])
     weight = st.sampled_from(["1", "1", "0.5", "2", "0"])
-    return scenario(types, robots, (draw(weight), draw(weight), draw(weight)))
+    sc = scenario(types, robots, (draw(weight), draw(weight), draw(weight)))
+    if not extensions:
+        return sc
+    marker = st.sampled_from([None, "red", "blue"])
+    return sc.with_changes(
+        formation=tuple(dataclasses.replace(r, marker=draw(marker)) for r in sc.robots),
+        attribute_weights=dataclasses.replace(sc.attribute_weights, marker=Decimal(draw(weight))),
+    )
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenarios())
 def test_random_scenarios_agree(sc: Scenario) -> None:
+    check_agreement(sc)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenarios(extensions=True))
+def test_random_scenarios_with_extensions_agree(sc: Scenario) -> None:
     check_agreement(sc)
 
 
