@@ -191,3 +191,53 @@ def test_draw_refuses_other_suffixes_leaving_nothing(capsys, tmp_path):
     status, _, err = run(capsys, "draw", "aibo-diamond", "-o", str(tmp_path / "graph.jpg"))
     assert status == 2 and err.startswith("formation-env: error: --output:")
     assert not list(tmp_path.iterdir())
+
+
+EYE = """    sensors:
+      - name: eye
+        distance: [{range: "[0, 2000]", cost: 0.1}]
+        field_of_view: [{range: "[0, 0]", cost: 0}]
+        pan: [{range: "[-180, 180]", cost: 0}]
+"""
+EXTENDED = f"""
+name: ext
+attribute_weights: {{marker: 2}}
+robot_types:
+  free:
+{EYE}  cam:
+    lead_cost: LEAD
+{EYE}        marker_costs: {{red: 0.3, blue: inf}}
+  slow:
+    reverse: false
+    can_lead: false
+{EYE}robots:
+  - {{name: a, type: free, position: [1000, 0], marker: red}}
+  - {{name: b, type: free, position: [1000, 600], marker: blue}}
+  - {{name: c, type: slow, position: [0, 0]}}
+  - {{name: d, type: cam, position: [0, 600]}}
+"""
+
+
+def test_graph_on_a_file_with_the_extensions(capsys, tmp_path):
+    """Markers, reverse, can_lead and lead_cost: same JSON shape, totals without the lead cost."""
+    path = tmp_path / "ext.yaml"
+    path.write_text(EXTENDED.replace("LEAD", "0"))
+    status, out, _ = run(capsys, "graph", str(path), "--json")
+    assert status == 0
+    cheap = json.loads(out)
+    _, plain, _ = run(capsys, "graph", "aibo-diamond", "--json")
+    assert set(cheap) == set(json.loads(plain))
+    edges = {(e["source"], e["target"]): e["weight"] for e in cheap["multigraph"]}
+    assert ("d", "b") not in edges  # b is blue: inf for d's eye
+    assert edges[("d", "a")] == pytest.approx(0.7)  # 0.1 + 2 * 0.3
+    assert ("c", "d") in edges  # c cannot reverse, but d is exactly at 90 degrees
+    assert cheap["leader"] == "d" and cheap["total_cost"] == pytest.approx(0.3)
+    path.write_text(EXTENDED.replace("LEAD", "0.45"))
+    status, out, _ = run(capsys, "graph", str(path), "--json")
+    dear = json.loads(out)
+    assert status == 0 and dear["leader"] == "a"  # d's lead cost outweighs its 0.2 advantage
+    total = sum(Fraction(str(e["path_cost"])) for e in dear["control_graph"])
+    assert Fraction(str(dear["total_cost"])) == total
+    status, out, _ = run(capsys, "graph", str(path))
+    assert status == 0 and f"leader {dear['leader']} (selected)" in out
+    assert f"total cost {format_exact(total)}" in out

@@ -18,6 +18,7 @@ from formation_env.scenario_io import (
     scenario_from_dict,
     scenario_from_text,
     scenario_to_dict,
+    scenario_to_yaml,
 )
 
 
@@ -211,3 +212,80 @@ def test_bad_courses_name_the_field(course, field):
     with pytest.raises(ScenarioError) as info:
         scenario_from_dict(data)
     assert info.value.field == field, str(info.value)
+
+
+# --- the extensions of the thesis's future work ------------------------------------------------
+
+
+def _aibo(d):
+    return d["robot_types"]["aibo"]
+
+
+def _eye(d):
+    return _aibo(d)["sensors"][0]
+
+
+@pytest.mark.parametrize(
+    ("mutate", "field", "fragment"),
+    [
+        (lambda d: _eye(d).update(marker_costs={1: 0.3}), "aibo.sensors[0].marker_costs.1", "1"),
+        (lambda d: _eye(d).update(marker_costs={"": 1}), "aibo.sensors[0].marker_costs.", "''"),
+        (lambda d: _eye(d).update(marker_costs={"red": -1}), "marker_costs.red", "-1"),
+        (lambda d: _eye(d).update(marker_costs={"red": "x"}), "marker_costs.red", "'x'"),
+        (lambda d: _eye(d).update(marker_costs=["red"]), "sensors[0].marker_costs", "['red']"),
+        (lambda d: d["robots"][2].update(marker=3), "robots[2].marker", "3"),
+        (lambda d: d["robots"][2].update(marker=""), "robots[2].marker", "''"),
+        (lambda d: _aibo(d).update(reverse="no"), "robot_types.aibo.reverse", "'no'"),
+        (lambda d: _aibo(d).update(can_lead=0), "robot_types.aibo.can_lead", "0"),
+        (lambda d: _aibo(d).update(lead_cost="cheap"), "robot_types.aibo.lead_cost", "cheap"),
+        (lambda d: _aibo(d).update(lead_cost=-0.5), "robot_types.aibo.lead_cost", "-0.5"),
+        (lambda d: _aibo(d).update(lead_cost="inf"), "robot_types.aibo.lead_cost", "inf"),
+        (lambda d: _aibo(d).update(can_lead=False), "leader", "can_lead: false"),
+        (lambda d: d["attribute_weights"].update(marker=-1), "attribute_weights.marker", "-1"),
+        (lambda d: d["attribute_weights"].update(colour=1), "attribute_weights.colour", "unknown"),
+        (lambda d: _eye(d).update(markers={}), "aibo.sensors[0].markers", "unknown key"),
+    ],
+)
+def test_bad_extensions_name_the_field(diamond_dict, mutate, field, fragment):
+    data = copy.deepcopy(diamond_dict)
+    mutate(data)
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict(data)
+    assert info.value.field.endswith(field), info.value.field
+    assert str(info.value).startswith(f"{info.value.field}: ")
+    assert fragment in str(info.value)
+
+
+def test_a_leader_that_cannot_lead_is_an_error(diamond_dict):
+    data = copy.deepcopy(diamond_dict)
+    data["robot_types"]["lazy"] = {**_aibo(data), "can_lead": False}
+    data["robots"][3]["type"] = "lazy"
+    name = data["robots"][3]["name"]
+    data["leader"] = name
+    with pytest.raises(ScenarioError, match=rf"^leader: '{name}' cannot lead"):
+        scenario_from_dict(data)
+    data.pop("leader")
+    assert scenario_from_dict(data).robot_type(name).can_lead is False
+
+
+def test_extensions_round_trip_and_are_written_only_when_set(diamond_dict):
+    assert "marker" not in diamond_dict["attribute_weights"]
+    assert set(_aibo(diamond_dict)) == {"radius", "sensors"}
+    assert "marker_costs" not in _eye(diamond_dict)
+    assert all("marker" not in r for r in diamond_dict["robots"])
+    data = copy.deepcopy(diamond_dict)
+    data["attribute_weights"]["marker"] = 0.5
+    _aibo(data).update(reverse=False, can_lead=True, lead_cost="0.125")
+    _eye(data)["marker_costs"] = {"red": 0.3, "blue": "inf"}
+    data["robots"][0]["marker"] = "red"
+    scenario = scenario_from_dict(data)
+    assert scenario.attribute_weights.marker == Decimal("0.5")
+    assert scenario.robot_types["aibo"].lead_cost == Decimal("0.125")
+    assert scenario.robots[0].marker == "red"
+    written = scenario_to_dict(scenario)
+    assert "can_lead" not in _aibo(written)  # the default is not written
+    assert _aibo(written)["reverse"] is False
+    assert _eye(written)["marker_costs"] == {"red": 0.3, "blue": "inf"}
+    assert scenario_from_dict(written) == scenario
+    assert scenario_from_text(scenario_to_yaml(scenario)) == scenario
+    assert scenario_from_text(json.dumps(written)) == scenario

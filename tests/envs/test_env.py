@@ -188,6 +188,26 @@ def test_control_graph_api():
         env.set_target("Shayke", "Poli", "eye")
 
 
+def test_set_leader_refuses_a_robot_that_cannot_lead():
+    import dataclasses
+
+    from formation_env.presets import preset
+
+    base = preset("aibo-diamond")
+    lazy = dataclasses.replace(base.robot_types["aibo"], can_lead=False)
+    robots = tuple(
+        dataclasses.replace(r, type="lazy") if r.name == "Shayke" else r for r in base.robots
+    )
+    scenario = base.with_changes(robot_types={**base.robot_types, "lazy": lazy}, formation=robots)
+    env = formation_env.parallel_env(scenario=scenario)
+    env.reset(seed=0)
+    with pytest.raises(ScenarioError, match=r"^leader: 'Shayke' cannot lead"):
+        env.set_leader("Shayke")
+    assert env.leader == "Gavri"
+    env.set_leader("Ubu")
+    assert env.leader == "Ubu"
+
+
 def test_messages_go_through_the_channel_only():
     env = formation_env.parallel_env(channel=ChannelConfig(latency=1, loss=0.0))
     env.reset(seed=0)
