@@ -35,7 +35,7 @@ from formation_env.graphs.control import control_graph
 from formation_env.graphs.multigraph import monitoring_multigraph
 from formation_env.intervals import Interval
 from formation_env.presets import preset
-from formation_env.scenario import CostEntry, Robot, Scenario, SensorTable
+from formation_env.scenario import CostEntry, Scenario, SensorTable
 
 __all__ = ["THESIS_VARIANTS", "forced_graph", "thesis_variant", "with_pan"]
 
@@ -94,7 +94,7 @@ def with_pan(scenario: Scenario, robot: str, pan: str, name: str | None = None) 
     )
     type_name = f"{old.type}-{robot.lower()}"
     robots = list(scenario.formation.robots)
-    robots[index] = Robot(old.name, type_name, old.position)
+    robots[index] = dataclasses.replace(old, type=type_name)  # keeps its marker
     return dataclasses.replace(
         scenario,
         name=name or f"{scenario.name}-{robot.lower()}-pan",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -46,6 +47,10 @@ def test_with_pan_changes_one_robot_and_names_errors() -> None:
     types = {r.name: r.type for r in changed.formation.robots}
     assert types == {"Gavri": "aibo", "Poli": "aibo", "Shayke": "aibo-shayke"}
     assert changed.robot_types["aibo"] == base.robot_types["aibo"]
+    marked = base.with_changes(
+        formation=tuple(dataclasses.replace(r, marker="red") for r in base.formation.robots)
+    )
+    assert with_pan(marked, "Shayke", "[-90, -60] 0.7").robots[-1].marker == "red"
     with pytest.raises(ScenarioError, match="robot"):
         with_pan(base, "Nobody", "[0, 10] 0.1")
     with pytest.raises(ScenarioError, match=r"pan\[0\]"):
