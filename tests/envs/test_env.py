@@ -206,6 +206,12 @@ def test_set_leader_refuses_a_robot_that_cannot_lead():
     assert env.leader == "Gavri"
     env.set_leader("Ubu")
     assert env.leader == "Ubu"
+    led_by_shayke = formation_env.evaluate_control_graph(
+        env.monitoring_multigraph, {"Ubu": ("Shayke", 0)}, "Shayke"
+    )
+    with pytest.raises(ScenarioError, match=r"^leader: 'Shayke' cannot lead"):
+        env.set_control_graph(led_by_shayke)
+    assert env.leader == "Ubu"
 
 
 def test_messages_go_through_the_channel_only():

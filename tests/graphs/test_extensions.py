@@ -17,7 +17,12 @@ from hypothesis import HealthCheck, given, settings
 from strategies import scenarios
 
 from formation_env.errors import NoLegalControlGraphError, ScenarioError
-from formation_env.graphs import control_graph, monitoring_multigraph, select_leader
+from formation_env.graphs import (
+    control_graph,
+    evaluate_control_graph,
+    monitoring_multigraph,
+    select_leader,
+)
 from formation_env.graphs.export import control_graph_to_json
 from formation_env.graphs.switching import ImpossibleMonitoringTable, reassign_targets
 from formation_env.scenario import AttributeWeights, Scenario
@@ -275,3 +280,11 @@ def test_extensions_default_to_the_plain_meaning():
     assert all(t.reverse and t.can_lead and t.lead_cost == 0 for t in sc.robot_types.values())
     assert all(r.marker is None for r in sc.robots)
     assert all(not s.marker_costs for t in sc.robot_types.values() for s in t.sensors)
+
+
+def test_a_given_graph_led_by_a_robot_that_cannot_lead_is_not_legal():
+    mg = monitoring_multigraph(scenario_from_text(twins(can_lead_p=False)))
+    given = evaluate_control_graph(mg, {"q": ("p", "eye")}, "p")
+    assert not given.legal
+    assert given.problems == ("the leader p may not lead (tp has can_lead: false)",)
+    assert evaluate_control_graph(mg, {"p": ("q", "eye")}, "q").legal

@@ -445,8 +445,34 @@ MARKER_COSTS = st.dictionaries(st.sampled_from(["red", "blue"]), COSTS, max_size
 
 
 @st.composite
-def scenarios(draw: st.DrawFn, extensions: bool = False) -> Scenario:
-    """Random small scenarios; with ``extensions``, markers, reverse, can_lead and lead costs."""
+def extended(draw: st.DrawFn, sc: Scenario) -> Scenario:
+    """``sc`` with random extensions: markers and their costs, reverse, can_lead, lead costs."""
+    types = {}
+    for name, kind in sc.robot_types.items():
+        sensors = tuple(
+            dataclasses.replace(s, marker_costs=draw(MARKER_COSTS)) for s in kind.sensors
+        )
+        types[name] = dataclasses.replace(
+            kind,
+            sensors=sensors,
+            reverse=draw(st.booleans()),
+            can_lead=draw(st.booleans()),
+            lead_cost=Decimal(draw(st.sampled_from(["0", "0.1", "0.15", "2"]))),
+        )
+    first = sc.robots[0].type
+    if not any(types[r.type].can_lead for r in sc.robots):
+        types[first] = dataclasses.replace(types[first], can_lead=True)
+    marker = st.sampled_from([None, "red", "blue"])
+    weight = Decimal(draw(st.sampled_from(["1", "1", "0.5", "2", "0"])))
+    return sc.with_changes(
+        robot_types=types,
+        formation=tuple(dataclasses.replace(r, marker=draw(marker)) for r in sc.robots),
+        attribute_weights=dataclasses.replace(sc.attribute_weights, marker=weight),
+    )
+
+
+@st.composite
+def scenarios(draw: st.DrawFn) -> Scenario:
     coordinate = st.one_of(st.integers(-2, 2).map(Decimal), tenths(-1, 1))
     places = draw(st.lists(st.tuples(coordinate, coordinate), min_size=2, max_size=7, unique=True))
     bearings, distances = exact_offsets(places)
@@ -455,30 +481,10 @@ def scenarios(draw: st.DrawFn, extensions: bool = False) -> Scenario:
         count = draw(st.integers(1, 3))
         radius = draw(st.sampled_from(["0", "0", "0.1", "0.2", "0.3", "0.5", "1"]))
         kinds = tuple(draw(sensors(f"s{k}", bearings, distances)) for k in range(count))
-        if not extensions:
-            types[f"t{t}"] = RobotType(kinds, Decimal(radius))
-            continue
-        kinds = tuple(dataclasses.replace(s, marker_costs=draw(MARKER_COSTS)) for s in kinds)
-        types[f"t{t}"] = RobotType(
-            kinds,
-            Decimal(radius),
-            reverse=draw(st.booleans()),
-            can_lead=t == 0 or draw(st.booleans()),
-            lead_cost=Decimal(draw(st.sampled_from(["0", "0.1", "0.15", "2"]))),
-        )
-    names = sorted(types)
-    robots = [(draw(st.sampled_from(names)), x, y) for x, y in places]
-    if not any(types[t].can_lead for t, _, _ in robots):
-        robots[0] = ("t0", *robots[0][1:])
+        types[f"t{t}"] = RobotType(kinds, Decimal(radius))
+    robots = [(draw(st.sampled_from(sorted(types))), x, y) for x, y in places]
     weight = st.sampled_from(["1", "1", "0.5", "2", "0"])
-    sc = scenario(types, robots, (draw(weight), draw(weight), draw(weight)))
-    if not extensions:
-        return sc
-    marker = st.sampled_from([None, "red", "blue"])
-    return sc.with_changes(
-        formation=tuple(dataclasses.replace(r, marker=draw(marker)) for r in sc.robots),
-        attribute_weights=dataclasses.replace(sc.attribute_weights, marker=Decimal(draw(weight))),
-    )
+    return scenario(types, robots, (draw(weight), draw(weight), draw(weight)))
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -488,7 +494,7 @@ def test_random_scenarios_agree(sc: Scenario) -> None:
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(scenarios(extensions=True))
+@given(scenarios().flatmap(extended))
 def test_random_scenarios_with_extensions_agree(sc: Scenario) -> None:
     check_agreement(sc)
 
@@ -517,6 +523,16 @@ def large_scenarios(draw: st.DrawFn) -> Scenario:
 )
 @given(large_scenarios())
 def test_random_large_scenarios_agree(sc: Scenario) -> None:
+    check_agreement(sc, leaders=[0, len(sc.robots) // 2, len(sc.robots) - 1])
+
+
+@settings(
+    max_examples=5,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+@given(large_scenarios().flatmap(extended))
+def test_random_large_scenarios_with_extensions_agree(sc: Scenario) -> None:
     check_agreement(sc, leaders=[0, len(sc.robots) // 2, len(sc.robots) - 1])
 
 
