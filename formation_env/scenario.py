@@ -161,9 +161,10 @@ class RobotType:
             robot behind it: it has no edge to a robot at a bearing beyond
             ±90 degrees (exactly ±90 is kept).
         can_lead: Whether it may lead; leader selection skips it when false.
-        lead_cost: Exact non-negative cost added to its sum of path costs
-            (or of edge weights, socially) when it is compared as a candidate
-            leader; never part of a control graph's total cost.
+        lead_cost: Exact cost (any finite decimal; a negative one favours the
+            type) added to its sum of path costs (or of edge weights, socially)
+            when it is compared as a candidate leader; never part of a control
+            graph's total cost.
     """
 
     sensors: tuple[Sensor, ...]
@@ -181,10 +182,7 @@ class RobotType:
         for flag in ("reverse", "can_lead"):
             if not isinstance(getattr(self, flag), bool):
                 raise ScenarioError(flag, f"expected true or false, got {getattr(self, flag)!r}")
-        lead_cost = to_decimal(self.lead_cost, "lead_cost")
-        if lead_cost < 0:
-            raise ScenarioError("lead_cost", f"must be non-negative, got {self.lead_cost!r}")
-        _set(self, "lead_cost", lead_cost)
+        _set(self, "lead_cost", to_decimal(self.lead_cost, "lead_cost"))
         names = [s.name for s in self.sensors]
         for k, name in enumerate(names):
             if name in names[:k]:

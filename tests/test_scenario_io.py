@@ -238,7 +238,6 @@ def _eye(d):
         (lambda d: _aibo(d).update(reverse="no"), "robot_types.aibo.reverse", "'no'"),
         (lambda d: _aibo(d).update(can_lead=0), "robot_types.aibo.can_lead", "0"),
         (lambda d: _aibo(d).update(lead_cost="cheap"), "robot_types.aibo.lead_cost", "cheap"),
-        (lambda d: _aibo(d).update(lead_cost=-0.5), "robot_types.aibo.lead_cost", "-0.5"),
         (lambda d: _aibo(d).update(lead_cost="inf"), "robot_types.aibo.lead_cost", "inf"),
         (lambda d: _aibo(d).update(can_lead=False), "leader", "can_lead: false"),
         (lambda d: d["attribute_weights"].update(marker=-1), "attribute_weights.marker", "-1"),
@@ -289,3 +288,11 @@ def test_extensions_round_trip_and_are_written_only_when_set(diamond_dict):
     assert scenario_from_dict(written) == scenario
     assert scenario_from_text(scenario_to_yaml(scenario)) == scenario
     assert scenario_from_text(json.dumps(written)) == scenario
+
+
+def test_a_negative_lead_cost_is_an_exact_decimal_like_any_other(diamond_dict):
+    data = copy.deepcopy(diamond_dict)
+    _aibo(data).update(lead_cost=-0.5)
+    scenario = scenario_from_dict(data)
+    assert scenario.robot_types["aibo"].lead_cost == Decimal("-0.5")
+    assert scenario_from_dict(scenario_to_dict(scenario)) == scenario

@@ -194,18 +194,10 @@ def _graph_of(scenario: Scenario, leader: str | None) -> tuple[Objective, Contro
             lead_cost = extension_fields(scenario, scenario.formation.index(leader))[1]
             hops = sum(h for h in graph.hops if h is not None)
             return (graph.path_cost_sum + lead_cost, hops), graph
-        selection = select_leader(mg)
+        selection = select_leader(mg)  # skips robots that may not lead; adds lead costs
     except NoLegalControlGraphError:
         return None
-    options = []
-    for c, (cost, hops) in selection.costs.items():
-        can_lead, lead_cost, _ = extension_fields(scenario, c)
-        if can_lead:
-            options.append(((cost + lead_cost, hops), c))
-    if not options:
-        return None
-    objective, best = min(options)
-    return objective, control_graph(mg, best)
+    return selection.costs[selection.leader], control_graph(mg, selection.leader)
 
 
 def _result(scenario: Scenario, place_of: list[int], leader: str | None, exact: bool) -> Allocation:

@@ -27,7 +27,8 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.graphs.geometry import FormationGeometry
-from formation_env.graphs.multigraph import _blocks, monitoring_multigraph
+from formation_env.graphs.multigraph import monitoring_multigraph
+from formation_env.graphs.occlusion import blocks
 from formation_env.kernels.allocation import allocation_key, best_allocation
 from formation_env.scenario import Formation, Scenario
 
@@ -39,19 +40,10 @@ _KEY_LIMIT = 2**61
 
 
 def extension_fields(scenario: Scenario, robot: int) -> tuple[bool, Fraction, str | None]:
-    """``(can_lead, lead_cost, marker)`` of robot id ``robot``.
-
-    ``can_lead`` and ``lead_cost`` of the robot's type and ``marker`` of the
-    robot come with the scenario-format extensions; until then every robot may
-    lead, at no cost, and has no marker.
-    """
+    """``(can_lead, lead_cost, marker)`` of robot id ``robot``: its type's and its own."""
     robot_entry = scenario.robots[robot]
     robot_type = scenario.robot_types[robot_entry.type]
-    return (
-        bool(getattr(robot_type, "can_lead", True)),
-        Fraction(getattr(robot_type, "lead_cost", Decimal(0))),
-        getattr(robot_entry, "marker", None),
-    )
+    return robot_type.can_lead, Fraction(robot_type.lead_cost), robot_entry.marker
 
 
 @dataclass(frozen=True, eq=False)
@@ -195,6 +187,15 @@ def _class_weights(
     n = len(robots)
     count = len(representative)
     result: dict[tuple[int, int, int, int], Fraction] = {}
+    # Who may lead does not change the multi-graph; every type may lead in these
+    # teams of representatives, which could otherwise hold only robots that may not.
+    leading = scenario.with_changes(
+        robot_types={
+            name: dataclasses.replace(kind, can_lead=True)
+            for name, kind in scenario.robot_types.items()
+        },
+        leader=None,
+    )
 
     def record(class_at: list[int]) -> None:
         team = tuple(
@@ -203,9 +204,7 @@ def _class_weights(
             )
             for q, c in enumerate(class_at)
         )
-        mg = monitoring_multigraph(
-            scenario.with_changes(formation=Formation(team), leader=None), occlusion=False
-        )
+        mg = monitoring_multigraph(leading.with_changes(formation=Formation(team)), occlusion=False)
         source, target, weight, _ = mg.pair_minimum
         for p, q, w in zip(source.tolist(), target.tolist(), weight.tolist(), strict=True):
             result[class_at[p], class_at[q], p, q] = Fraction(int(w), mg.scale)
@@ -237,5 +236,5 @@ def _occlusion_table(scenario: Scenario, radii: list[Decimal]) -> BoolArray:
     table = np.zeros((n, n, n, len(radii)), dtype=np.bool_)
     for k, radius in enumerate(radii):
         scaled = np.full((1, 1, 1), int(radius.scaleb(geometry.places)), dtype=c.dtype)
-        table[..., k] = _blocks(ax, ay, bx, by, scaled)
+        table[..., k] = blocks(ax, ay, bx, by, scaled)
     return table

@@ -236,7 +236,10 @@ def social_control_graph(
     edges = [(u, v, weight * unit * n) for v, u, weight, _ in pairs]
     root = n if lead is None else lead
     if lead is None:
+        # Shifted so that the least is 0: a constant added to every root edge
+        # changes no comparison, and the root edges must stay the heaviest.
         lead_units = [int(c * mg.scale * unit) for c in extra]
+        lead_units = [u - min(lead_units) for u in lead_units]
         total = sum(weight for _, _, weight, _ in pairs) * unit + max(lead_units)
         big = n * (total + 1) * n + n
         edges += [(root, c, big + lead_units[c] * n + c) for c in candidates]

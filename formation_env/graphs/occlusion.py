@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from formation_env.graphs.geometry import FormationGeometry
 
-__all__ = ["occluded"]
+__all__ = ["blocks", "occluded"]
 
 IntArray = npt.NDArray[np.int64]
 _DENSE_LIMIT = 64
@@ -32,7 +32,7 @@ def occluded(
     if len(c) <= _DENSE_LIMIT:
         # Every robot against every pair: (pairs, robots) arrays.
         ox, oy = c[pi, 0][:, None], c[pi, 1][:, None]
-        blocked = _blocks(
+        blocked = blocks(
             c[None, :, 0] - ox,
             c[None, :, 1] - oy,
             c[pj, 0][:, None] - ox,
@@ -43,7 +43,7 @@ def occluded(
     else:
         rep, h = _nearby_occluders(geometry, pi, pj)
         i, j = pi[rep], pj[rep]
-        blocked = _blocks(
+        blocked = blocks(
             c[h, 0] - c[i, 0], c[h, 1] - c[i, 1], c[j, 0] - c[i, 0], c[j, 1] - c[i, 1], radii[h]
         )
         blocked_pair = np.zeros(len(pi), dtype=bool)
@@ -80,7 +80,7 @@ def _nearby_occluders(
     return rep, h
 
 
-def _blocks(
+def blocks(
     ax: npt.NDArray[Any],
     ay: npt.NDArray[Any],
     bx: npt.NDArray[Any],

@@ -33,7 +33,8 @@ def brute_labels(mg: MonitoringMultigraph, leader: int) -> list[tuple[Fraction, 
 def brute_allocation(
     scenario: Scenario, leader: str | None
 ) -> tuple[tuple[Fraction, int], list[int]] | None:
-    """The least (sum C + lead cost, sum H) over every permutation, first in lexicographic order.
+    """The least (sum C + the leader's lead cost, sum H) over every permutation, first in
+    lexicographic order.
 
     Returns ``None`` when no permutation has a legal control graph.
     """
@@ -51,7 +52,8 @@ def brute_allocation(
             else:
                 lead = scenario.formation.index(leader)
                 graph = control_graph(mg, lead)
-                costs = {lead: (graph.path_cost_sum, sum(graph.hops))}  # type: ignore[arg-type]
+                extra = Fraction(scenario.robot_type(lead).lead_cost)
+                costs = {lead: (graph.path_cost_sum + extra, sum(graph.hops))}  # type: ignore
         except NoLegalControlGraphError:
             continue
         objective = min(costs.values())

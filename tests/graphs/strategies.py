@@ -48,7 +48,7 @@ MARKERS = ["red", "blue"]
 """Marker colours the extension strategies draw (robots may also carry none)."""
 
 
-def _marker_costs(draw: st.DrawFn) -> dict[str, str]:
+def marker_costs(draw: st.DrawFn) -> dict[str, str]:
     """A sensor's marker costs: some of the markers, ``inf`` among the costs."""
     return {m: draw(st.sampled_from(COSTS)) for m in MARKERS if draw(st.booleans())}
 
@@ -80,11 +80,11 @@ def scenarios(
         kinds = tuple(draw(sensors(f"s{j}")) for j in range(k))
         extra: dict[str, object] = {}
         if extensions:
-            kinds = tuple(dataclasses.replace(s, marker_costs=_marker_costs(draw)) for s in kinds)
+            kinds = tuple(dataclasses.replace(s, marker_costs=marker_costs(draw)) for s in kinds)
             extra = {
                 "reverse": draw(st.booleans()),
                 "can_lead": draw(st.booleans()),
-                "lead_cost": Decimal(draw(st.sampled_from(["0", "0.1", "0.25", "1", "3"]))),
+                "lead_cost": Decimal(draw(st.sampled_from(["0", "0.1", "0.25", "1", "3", "-0.5"]))),
             }
         types[f"t{t}"] = RobotType(
             kinds,

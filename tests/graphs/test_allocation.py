@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+from decimal import Decimal
+from fractions import Fraction
 
 import pytest
 from brute import brute_allocation
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from strategies import sensors
+from strategies import MARKERS, marker_costs, sensors
 
 import formation_env as fe
 from formation_env.cli import main
@@ -31,25 +34,40 @@ def teams(draw: st.DrawFn) -> tuple[Scenario, str | None]:
         )
     )
     type_count = draw(st.integers(1, 3))
-    types = {
-        f"t{t}": RobotType(
-            tuple(draw(sensors(f"s{j}")) for j in range(draw(st.integers(1, 2)))),
+    types = {}
+    for t in range(type_count):
+        kinds = tuple(draw(sensors(f"s{j}")) for j in range(draw(st.integers(1, 2))))
+        if draw(st.booleans()):  # the format's extensions, on some types
+            kinds = tuple(dataclasses.replace(k, marker_costs=marker_costs(draw)) for k in kinds)
+            extra = {
+                "reverse": draw(st.booleans()),
+                "can_lead": draw(st.booleans()),
+                "lead_cost": Decimal(draw(st.sampled_from(["0", "0.25", "1", "-0.5"]))),
+            }
+        else:
+            extra = {}
+        types[f"t{t}"] = RobotType(
+            kinds,
             radius=draw(st.sampled_from([0, 20, 60, 150])),
+            **extra,  # type: ignore[arg-type]
         )
-        for t in range(type_count)
-    }
+    kinds_of = [f"t{draw(st.integers(0, type_count - 1))}" for _ in cells]
+    if not any(types[t].can_lead for t in kinds_of):
+        types[kinds_of[0]] = dataclasses.replace(types[kinds_of[0]], can_lead=True)
     robots = tuple(
-        Robot(f"r{i}", f"t{draw(st.integers(0, type_count - 1))}", (x * 100, y * 100))
+        Robot(f"r{i}", kinds_of[i], (x * 100, y * 100), draw(st.sampled_from([None, *MARKERS])))
         for i, (x, y) in enumerate(cells)
     )
-    leader = draw(st.one_of(st.none(), st.sampled_from([r.name for r in robots])))
+    able = [r.name for r in robots if types[r.type].can_lead]
+    leader = draw(st.one_of(st.none(), st.sampled_from(able)))
     return Scenario("random", types, Formation(robots)), leader
 
 
 def _check(result: fe.graphs.allocation.Allocation, expected, scenario: Scenario) -> None:
     (objective, places) = expected
     assert list(result.places.values()) == places
-    assert (result.total_cost, result.total_hops) == objective
+    lead_cost = Fraction(scenario.robot_type(result.leader).lead_cost)
+    assert (result.total_cost + lead_cost, result.total_hops) == objective
     graph = result.control_graph
     assert graph.legal and graph.path_cost_sum == result.total_cost
     assert [r.position for r in result.scenario.robots] == [
@@ -100,7 +118,9 @@ def test_local_search_finds_a_legal_allocation_no_better_than_the_best(team):
         return
     assert not result.exact and result.control_graph.legal
     assert sorted(result.places.values()) == list(range(len(scenario.robots)))
-    assert expected is not None and (result.total_cost, result.total_hops) >= expected[0]
+    lead_cost = Fraction(scenario.robot_type(result.leader).lead_cost)
+    assert expected is not None
+    assert (result.total_cost + lead_cost, result.total_hops) >= expected[0]
 
 
 def test_interchangeable_robots_take_increasing_places():
