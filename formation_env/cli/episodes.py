@@ -96,7 +96,8 @@ def add_episode_commands(sub: Any) -> None:
         default=[],
         metavar="SPEC",
         help="KIND:ROBOT[/SENSOR][:ANGLE][@START[+DURATION]], e.g. stuck-pan:Shayke:60 "
-        "(repeatable; kinds: stuck-pan, blind, dead-sensor, mute)",
+        "or colour-blind:ROBOT[/SENSOR]:COLOUR (repeatable; kinds: stuck-pan, blind, "
+        "dead-sensor, mute, colour-blind)",
     )
     run.add_argument(
         "--message-loss", type=float, default=0.0, help="per-receiver message loss, in [0, 1]"

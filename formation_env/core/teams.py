@@ -35,7 +35,7 @@ from formation_env.core.events import EpisodeEvents
 from formation_env.core.graphs import TeamGraphs
 from formation_env.core.leaders import LeaderPaths
 from formation_env.core.measures import TeamMetrics, team_metrics
-from formation_env.envs.options import EnvOptions
+from formation_env.envs.options import EnvOptions, team_markers
 from formation_env.errors import ScenarioError
 from formation_env.kernels.drive import move_pans, split_commands
 from formation_env.kernels.sensing import sense_all
@@ -117,6 +117,7 @@ class TeamBatch:
         self.max_turn = np.array([dyn[i].max_turn_rate for i in range(n)])
         self.max_pan_rate = np.array([dyn[i].max_pan_rate for i in range(n)])
         self.visibility = marker_visibility(options.detection, self.names)
+        self.markers = team_markers(options.scenario)
         self.segments = options.segments
         self.start: FloatArray = self.graphs.start
         lead = self.graphs.initial.leader
@@ -199,6 +200,7 @@ class TeamBatch:
                 opts.random_faults,
                 fault,
                 opts.dt,
+                self.markers,
             )
             self.channels[t] = BroadcastChannel(self.names, opts.channel, channel)
         if not self._built:
@@ -339,7 +341,9 @@ class TeamBatch:
         draws, noise = self._draws, self._noise
         draw_noise(self._sense_rngs(), sensed, draws, noise)
         if self.has_faults:
-            self._working = np.stack([f.working(g.sensors[t]) for t, f in enumerate(self.faults)])
+            self._working = np.stack(
+                [f.working(g.sensors[t], g.targets[t]) for t, f in enumerate(self.faults)]
+            )
         flags = np.empty((b, n, 6), dtype=np.bool_)
         values = np.empty((b, n, 5))
         if not sensed.all():  # the others keep this step's readings

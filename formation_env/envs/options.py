@@ -29,7 +29,7 @@ from formation_env.world.config import (
     RandomFaults,
 )
 
-__all__ = ["MARKER_PALETTE", "EnvOptions", "resolve_options"]
+__all__ = ["MARKER_PALETTE", "EnvOptions", "resolve_options", "robot_marker", "team_markers"]
 
 MARKER_PALETTE: tuple[tuple[str, float], ...] = (
     ("orange", 1.0),
@@ -42,6 +42,27 @@ MARKER_PALETTE: tuple[tuple[str, float], ...] = (
 """Marker colours given to robots in id order, with how well each is detected
 (a factor of the detection probability): the AIBOs' colour stickers were not
 equally easy to see (thesis Chapter 6)."""
+
+
+def robot_marker(scenario: Scenario, robot: int) -> str:
+    """The marker colour robot id ``robot`` of ``scenario`` carries.
+
+    ``Robot.marker`` comes with the scenario-format extensions; a robot
+    without one carries the colour :data:`MARKER_PALETTE` gives its id, as
+    the world has it today.
+
+    Example:
+        >>> from formation_env.presets import preset
+        >>> robot_marker(preset("aibo-diamond"), 1)
+        'pink'
+    """
+    marker = getattr(scenario.robots[robot], "marker", None)
+    return str(marker) if marker is not None else MARKER_PALETTE[robot % len(MARKER_PALETTE)][0]
+
+
+def team_markers(scenario: Scenario) -> tuple[str, ...]:
+    """The marker colour of every robot of ``scenario``, in id order (:func:`robot_marker`)."""
+    return tuple(robot_marker(scenario, i) for i in range(len(scenario.robots)))
 
 
 @dataclass(frozen=True)
@@ -242,6 +263,12 @@ def _faults(scenario: Scenario, spec: Any) -> tuple[Fault, ...]:
         if not isinstance(fault, Fault):
             raise ScenarioError(f"faults[{k}]", f"expected a Fault, got {fault!r}")
         scenario.formation.index(fault.robot, f"faults[{k}].robot")
+        colours = team_markers(scenario)
+        if fault.colour is not None and fault.colour not in colours:
+            raise ScenarioError(
+                f"faults[{k}].colour",
+                f"no robot carries a {fault.colour!r} marker; colours are {sorted(set(colours))}",
+            )
         result.append(fault)
     return tuple(result)
 

@@ -19,6 +19,7 @@ from formation_env.frozen import FrozenMapping
 
 __all__ = [
     "FAULT_KINDS",
+    "SCHEDULED_FAULT_KINDS",
     "ChannelConfig",
     "Course",
     "DetectionModel",
@@ -28,8 +29,11 @@ __all__ = [
     "RandomFaults",
 ]
 
-FaultKind = Literal["stuck-pan", "blind", "dead-sensor", "mute"]
+FaultKind = Literal["stuck-pan", "blind", "dead-sensor", "mute", "colour-blind"]
 FAULT_KINDS: tuple[str, ...] = ("stuck-pan", "blind", "dead-sensor", "mute")
+"""Fault kinds that can also strike at random (:class:`RandomFaults`), in draw order."""
+SCHEDULED_FAULT_KINDS: tuple[str, ...] = (*FAULT_KINDS, "colour-blind")
+"""Every kind of scheduled :class:`Fault` (``colour-blind`` needs a colour: never random)."""
 
 
 def _finite(
@@ -188,7 +192,9 @@ class Fault:
         kind: ``stuck-pan`` (the pan motor stops at ``angle_deg``; permanent
             unless ``duration`` is set), ``blind`` (the sensor sees nothing
             for ``duration`` seconds), ``dead-sensor`` (sees nothing from
-            ``start`` on), ``mute`` (the robot's messages are lost).
+            ``start`` on), ``mute`` (the robot's messages are lost),
+            ``colour-blind`` (the sensor never detects a target whose marker
+            is ``colour``; permanent unless ``duration`` is set).
         robot: Name of the robot.
         start: Time of onset, seconds from the start of the episode.
         duration: Seconds it lasts; ``None`` for permanent (the default for
@@ -196,6 +202,8 @@ class Fault:
         angle_deg: For ``stuck-pan``: the pan angle it sticks at, degrees
             (``None``: wherever the pan is at onset).
         sensor: Name of the sensor (``None``: every sensor of the robot).
+        colour: For ``colour-blind``: the marker colour the sensor misses
+            (checked against the scenario's markers when the episode starts).
     """
 
     kind: FaultKind
@@ -204,11 +212,12 @@ class Fault:
     duration: float | None = None
     angle_deg: float | None = None
     sensor: str | None = None
+    colour: str | None = None
 
     def __post_init__(self) -> None:
-        if self.kind not in FAULT_KINDS:
+        if self.kind not in SCHEDULED_FAULT_KINDS:
             raise ScenarioError(
-                "fault.kind", f"must be one of {list(FAULT_KINDS)}, got {self.kind!r}"
+                "fault.kind", f"must be one of {list(SCHEDULED_FAULT_KINDS)}, got {self.kind!r}"
             )
         if not isinstance(self.robot, str) or not self.robot:
             raise ScenarioError("fault.robot", f"expected a robot name, got {self.robot!r}")
@@ -223,22 +232,34 @@ class Fault:
                 raise ScenarioError(
                     "fault.angle_deg", f"only a stuck-pan fault has an angle, not {self.kind}"
                 )
+        if self.kind == "colour-blind":
+            if not isinstance(self.colour, str) or not self.colour:
+                raise ScenarioError(
+                    "fault.colour", f"a colour-blind fault needs a colour, got {self.colour!r}"
+                )
+        elif self.colour is not None:
+            raise ScenarioError(
+                "fault.colour", f"only a colour-blind fault has a colour, not {self.kind}"
+            )
 
     @classmethod
     def from_spec(cls, spec: str) -> Fault:
         """Parse the command-line syntax ``KIND:ROBOT[/SENSOR][:ANGLE][@START[+DURATION]]``.
 
-        ``ANGLE`` (degrees) is only for ``stuck-pan``; ``START`` and ``DURATION``
+        ``ANGLE`` (degrees) is only for ``stuck-pan``; for ``colour-blind`` the
+        third part is the marker colour instead. ``START`` and ``DURATION``
         are seconds. Examples: ``stuck-pan:Shayke:60`` (stuck at 60 degrees from
         the start), ``blind:Poli@5+3`` (blind from 5 s to 8 s),
-        ``dead-sensor:Ubu/camera@10``, ``mute:Gavri@2``.
+        ``dead-sensor:Ubu/camera@10``, ``mute:Gavri@2``,
+        ``colour-blind:Shayke/head:red@4`` (from 4 s on the head misses red markers).
 
         Raises:
             ScenarioError: The text does not parse, or the fault is invalid (field ``fault``).
 
         Example:
-            >>> Fault.from_spec("blind:Poli@5+3")
-            Fault(kind='blind', robot='Poli', start=5.0, duration=3.0, angle_deg=None, sensor=None)
+            >>> Fault.from_spec("blind:Poli@5+3")  # doctest: +NORMALIZE_WHITESPACE
+            Fault(kind='blind', robot='Poli', start=5.0, duration=3.0, angle_deg=None,
+                  sensor=None, colour=None)
         """
         text, _, when = spec.partition("@")
         parts = text.split(":")
@@ -248,6 +269,9 @@ class Fault:
             )
         kind, who = parts[0], parts[1]
         robot, _, sensor = who.partition("/")
+        colour = None
+        if kind == "colour-blind":
+            colour, parts = parts[2] if len(parts) == 3 else None, parts[:2]
         try:
             angle = float(parts[2]) if len(parts) == 3 else None
             start_text, plus, duration_text = when.partition("+")
@@ -258,7 +282,7 @@ class Fault:
                 "fault", f"expected numbers for angle, start and duration in {spec!r}"
             ) from None
         # An unknown kind is rejected by __post_init__, naming the field.
-        return cls(cast(FaultKind, kind), robot, start, duration, angle, sensor or None)
+        return cls(cast(FaultKind, kind), robot, start, duration, angle, sensor or None, colour)
 
     def active(self, time: float) -> bool:
         """Whether the fault is in effect at ``time`` seconds."""

@@ -4,7 +4,9 @@ The thesis (Section 4.2) separates permanent failures (a camera stuck at one
 angle) from intermittent ones (a short lighting change that hides a colour):
 here a ``stuck-pan`` fault holds a sensor head at one pan angle, ``blind``
 hides everything from a sensor for a while, ``dead-sensor`` ends a sensor for
-good, and ``mute`` loses every message a robot sends. A fault names one
+good, ``mute`` loses every message a robot sends, and ``colour-blind`` hides
+from a sensor every target whose marker has one colour (scheduled only: a
+random fault would need a colour). A fault names one
 sensor of its robot or, without a sensor, strikes all of them (``mute``
 concerns the robot's radio and takes no sensor).
 
@@ -64,11 +66,16 @@ class FaultState:
         random: Rates of random faults, or ``None`` for none.
         rng: Source of all randomness.
         dt: Step length in seconds (> 0).
+        markers: The marker colour of each robot in id order
+            (:func:`~formation_env.envs.options.team_markers`); ``None``:
+            each robot's own name.
 
     Raises:
-        ScenarioError: A fault names an unknown robot (``faults[k].robot``) or
-            sensor (``faults[k].sensor``), a ``mute`` fault names a sensor,
-            ``sensor_names`` does not match ``names``, or ``dt`` is not positive.
+        ScenarioError: A fault names an unknown robot (``faults[k].robot``),
+            sensor (``faults[k].sensor``) or marker colour
+            (``faults[k].colour``), a ``mute`` fault names a sensor,
+            ``sensor_names`` or ``markers`` does not match ``names``, or
+            ``dt`` is not positive.
     """
 
     def __init__(
@@ -79,6 +86,7 @@ class FaultState:
         random: RandomFaults | None,
         rng: np.random.Generator,
         dt: float,
+        markers: Sequence[str] | None = None,
     ) -> None:
         if isinstance(dt, bool) or not isinstance(dt, int | float) or not (0 < dt < math.inf):
             raise ScenarioError("dt", f"expected a positive finite step in seconds, got {dt!r}")
@@ -92,6 +100,11 @@ class FaultState:
         self.names: tuple[str, ...] = tuple(names)
         self.sensor_names: tuple[tuple[str, ...], ...] = tuple(tuple(s) for s in sensor_names)
         self.dt = float(dt)
+        self.markers: tuple[str, ...] = self.names if markers is None else tuple(markers)
+        if len(self.markers) != len(self.names):
+            raise ScenarioError(
+                "markers", f"expected {len(self.names)} marker colours, got {len(self.markers)}"
+            )
         self._rng = rng
         n = len(self.names)
         k = max([1, *(len(s) for s in self.sensor_names)])
@@ -102,6 +115,11 @@ class FaultState:
         self._ragged = not self._valid.all()  # some robot has fewer sensors than another
         self._faults: tuple[Fault, ...] = tuple(faults)
         self._targets = [self._resolve(j, fault) for j, fault in enumerate(self._faults)]
+        # Per colour-blind fault, the targets whose marker it hides (others: None).
+        self._hidden = [self._colour_targets(j, fault) for j, fault in enumerate(self._faults)]
+        self._colour = any(h is not None for h in self._hidden)
+        # Per robot, sensor and target: the target is hidden from that sensor by colour.
+        self._colour_blind = np.zeros((n, k, n), dtype=np.bool_)
         self._was_active = np.zeros(len(self._faults), dtype=np.bool_)
         self._onset_pan: list[FloatArray] = [np.full(k, np.nan) for _ in self._faults]
         self._random = random
@@ -149,6 +167,18 @@ class FaultState:
             )
         column = sensors.index(fault.sensor)
         return i, slice(column, column + 1)
+
+    def _colour_targets(self, j: int, fault: Fault) -> BoolArray | None:
+        """Targets whose marker colour-blind fault ``j`` hides (``None``: another kind)."""
+        if fault.kind != "colour-blind":
+            return None
+        if fault.colour not in self.markers:
+            raise ScenarioError(
+                f"faults[{j}].colour",
+                f"no robot carries a {fault.colour!r} marker; colours are "
+                f"{sorted(set(self.markers))}",
+            )
+        return np.array([m == fault.colour for m in self.markers], dtype=np.bool_)
 
     @property
     def time(self) -> float:
@@ -207,6 +237,8 @@ class FaultState:
         np.less(time, self._random_blind_until, out=self._blind)
         self._dead[:] = self._random_dead
         self._mute[:] = self._random_mute
+        if self._colour:
+            self._colour_blind[:] = False
         # In reverse, so that where stuck faults overlap the first listed one holds
         # the pan; scheduled ones overrule random ones.
         for j in range(len(self._faults) - 1, -1, -1):
@@ -221,6 +253,10 @@ class FaultState:
                 self._blind[i, columns] = True
             elif fault.kind == "dead-sensor":
                 self._dead[i, columns] = True
+            elif fault.kind == "colour-blind":
+                hidden = self._hidden[j]
+                assert hidden is not None  # set for every colour-blind fault
+                self._colour_blind[i, columns] |= hidden
             else:
                 if not self._was_active[j]:
                     onset = self._onset_pan[j]
@@ -250,15 +286,25 @@ class FaultState:
         self._random_dead[rows[hit[:, _DEAD]], sensors[hit[:, _DEAD]]] = True
         self._random_mute |= hits[:, _MUTE]
 
-    def working(self, active_sensor: IntArray | None = None) -> BoolArray:
+    def working(
+        self, active_sensor: IntArray | None = None, targets: IntArray | None = None
+    ) -> BoolArray:
         """Whether each robot's active sensor works (exists, not dead, not blind), shape (N,).
 
         Args:
             active_sensor: Sensor index per robot (``-1``: none, never
                 working); ``None`` for the ones given to the last :meth:`step`.
+            targets: Each robot's target id (``-1``: none); given, a sensor
+                also does not work on a target whose marker colour it is
+                blind to.
         """
         active = self._active if active_sensor is None else self._sensor_index(active_sensor)
-        result: BoolArray = self._ok[self._rows, np.maximum(active, 0)] & (active >= 0)
+        sensor = np.maximum(active, 0)
+        result: BoolArray = self._ok[self._rows, sensor] & (active >= 0)
+        if self._colour and targets is not None:
+            target = np.asarray(targets, dtype=np.intp)
+            hidden = self._colour_blind[self._rows, sensor, np.maximum(target, 0)] & (target >= 0)
+            result &= ~hidden
         return result
 
     def stuck_pan(self, active_sensor: IntArray | None = None) -> FloatArray:
