@@ -31,6 +31,7 @@ from formation_env.baselines.batch_kernels import (
     record_step,
     scan_protocols,
 )
+from formation_env.baselines.diagnosis import PanWatch
 from formation_env.baselines.episode import (
     EpisodeRecorder,
     EpisodeResult,
@@ -235,6 +236,12 @@ class ScriptedTeams:
         self.core = core
         self.views = [TeamView(core, t) for t in range(core.num_teams)]
         memo: ReassignMemo = {}  # every team's Algorithm 9 results (one multi-graph)
+        # dynamic-diagnose: every team's commanded and measured pans, fed here
+        self._watch = (
+            PanWatch(core.max_pan_rate, options.dt, core.num_teams)
+            if policy == "dynamic-diagnose"
+            else None
+        )
         self.controller = BatchFormationController(
             list(core.names), options.dt, options.dynamics, core.num_teams, **gains
         )
@@ -255,8 +262,14 @@ class ScriptedTeams:
             None
             if policy == "fixed"
             else [
-                SwitchingProtocol(view, variant=policy, reassign_memo=memo, **config)
-                for view in self.views
+                SwitchingProtocol(
+                    view,
+                    variant=policy,
+                    reassign_memo=memo,
+                    pan_watch=None if self._watch is None else (self._watch, t),
+                    **config,
+                )
+                for t, view in enumerate(self.views)
             ]
         )
         self._names = list(core.names)
@@ -277,6 +290,8 @@ class ScriptedTeams:
         if self.aids is not None:
             for t in teams:
                 self.aids[t].reset()
+        if self._watch is not None:
+            self._watch.reset(teams)
         if self.protocols is not None:
             for t in teams:
                 self.protocols[t].reset()
@@ -303,6 +318,8 @@ class ScriptedTeams:
         obs = observations(core)
         halted = self._halted
         live = np.repeat(running[:, None], core.n, axis=1)
+        if self._watch is not None:
+            self._watch.observe(obs)
         if self.aids is not None:
             self._step_aided(obs, running, live)
             return
@@ -310,6 +327,8 @@ class ScriptedTeams:
             halted[:] = False
             self._step_protocols(obs, running)
         actions = self.controller.act(obs, halted, live)
+        if self._watch is not None:
+            self._watch.command(actions[..., 2])
         core.advance(actions.astype(np.float64))
 
     def _step_aided(
@@ -337,6 +356,8 @@ class ScriptedTeams:
                     halted[t, aids._index[name]] = True
             aids.prepare(row)
         actions = self.controller.act(obs, halted, live, self._feed if self._fed else None)
+        if self._watch is not None:
+            self._watch.command(actions[..., 2])
         for t, row in zip(teams, rows, strict=True):
             self.aids[t].send(row)
         self.core.advance(actions.astype(np.float64))

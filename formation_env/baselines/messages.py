@@ -32,7 +32,7 @@ __all__ = [
     "Wait",
 ]
 
-VARIANTS: tuple[str, ...] = ("static", "dynamic", "dynamic-ack", "centralized")
+VARIANTS: tuple[str, ...] = ("static", "dynamic", "dynamic-diagnose", "dynamic-ack", "centralized")
 """Protocol variants (see :mod:`formation_env.baselines.protocol`)."""
 
 

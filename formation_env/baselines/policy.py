@@ -40,8 +40,8 @@ __all__ = ["POLICIES", "ScriptedPolicy", "make_policy", "split_params"]
 
 POLICIES: tuple[str, ...] = ("fixed", *VARIANTS)
 """Policy names: ``fixed`` (the initial graph, no protocol: robots never stop or
-switch) and the protocol variants ``static``, ``dynamic``, ``dynamic-ack``,
-``centralized``."""
+switch) and the protocol variants ``static``, ``dynamic``, ``dynamic-diagnose``,
+``dynamic-ack``, ``centralized``."""
 
 _GAINS = {f.name for f in dataclasses.fields(ControllerGains)}
 _PROTOCOL = {f.name for f in dataclasses.fields(ProtocolConfig)} - {"variant"}
@@ -86,12 +86,17 @@ class ScriptedPolicy:
         aids = self.aids
         if aids is None:
             halted = self.protocol.step(observations) if self.protocol is not None else frozenset()
-            return self.controller.act(observations, halted)
+            actions = self.controller.act(observations, halted)
+            if self.protocol is not None:
+                self.protocol.commanded(actions)
+            return actions
         inboxes = aids.exchange(observations)
         halted = (
             self.protocol.step(observations, inboxes) if self.protocol is not None else frozenset()
         )
         actions = self.controller.act(observations, halted, aids.prepare(observations))
+        if self.protocol is not None:
+            self.protocol.commanded(actions)
         aids.send(observations)
         return actions
 
@@ -134,7 +139,8 @@ def make_policy(name: str, env: Any, **params: Any) -> ScriptedPolicy:
     """The scripted policy ``name`` (one of :data:`POLICIES`) for ``env``.
 
     Args:
-        name: ``fixed``, ``static``, ``dynamic``, ``dynamic-ack`` or ``centralized``.
+        name: ``fixed``, ``static``, ``dynamic``, ``dynamic-diagnose``, ``dynamic-ack``
+            or ``centralized``.
         env: A ``formation_v0`` parallel env.
         **params: Fields of :class:`~formation_env.baselines.controller.ControllerGains`
             (``law``, gains, ...) and of

@@ -23,6 +23,11 @@ Variants (:data:`VARIANTS`):
   message loss robots that missed a "wait" compute from different ``R`` and
   may end with different graphs, and the env's combined assignment may hold a
   cycle. This is measured (:class:`ProtocolStats`), not prevented.
+* ``dynamic-diagnose``: ``dynamic`` with failure diagnosis (thesis Chapter 6,
+  :mod:`~formation_env.baselines.diagnosis`): a robot whose loss shows a
+  cause (a stuck pan, a marker colour it cannot see) reports with its loss
+  every edge the cause rules out, and whoever records the loss sets those
+  entries to 1, not only the lost edge's.
 * ``dynamic-ack``: every "wait" is acknowledged and retransmitted every
   ``retransmit`` steps to the robots that have not acknowledged it. The
   acknowledgement carries the receiver's own lost edge of that epoch: a robot
@@ -90,6 +95,7 @@ from typing import Any
 
 import numpy as np
 
+from formation_env.baselines.diagnosis import Diagnosis, PanWatch
 from formation_env.baselines.messages import (
     VARIANTS,
     ProtocolConfig,
@@ -106,6 +112,7 @@ from formation_env.baselines.robot_protocol import (
 )
 from formation_env.core.team import TeamControls
 from formation_env.envs import layout
+from formation_env.envs.options import team_markers
 from formation_env.errors import ScenarioError
 from formation_env.frozen import FrozenMapping
 from formation_env.graphs.switching import ImpossibleMonitoringTable, additive_update
@@ -134,6 +141,9 @@ class SwitchingProtocol:
         reassign_memo: A memo of Algorithm 9 to share with the protocols of
             other teams on the same multi-graph (the batched runner gives all
             its teams one); ``None``: this protocol's own.
+        pan_watch: ``dynamic-diagnose``: a pan watch of several teams and this
+            team's row in it, fed by the caller; ``None``: the protocol's own,
+            fed by :meth:`step` and :meth:`commanded`.
         **overrides: Fields of :class:`ProtocolConfig` replacing those of ``config``.
 
     Attributes:
@@ -153,6 +163,7 @@ class SwitchingProtocol:
         config: ProtocolConfig | None = None,
         *,
         reassign_memo: ReassignMemo | None = None,
+        pan_watch: tuple[PanWatch, int] | None = None,
         **overrides: Any,
     ) -> None:
         config = config if config is not None else ProtocolConfig()
@@ -177,6 +188,14 @@ class SwitchingProtocol:
         self.env = env
         self.config = config
         self._memo = reassign_memo
+        self.diagnosis: Diagnosis | None = None
+        self._own_watch = False
+        if config.variant == "dynamic-diagnose":
+            if pan_watch is None:
+                rates = np.array([d.max_pan_rate for d in env.options.dynamics])
+                pan_watch, self._own_watch = (PanWatch(rates, env.options.dt), 0), True
+            markers = team_markers(env.monitoring_multigraph.scenario)
+            self.diagnosis = Diagnosis(env.monitoring_multigraph, markers, *pan_watch)
         self._losses_first = config.variant in ("dynamic-ack", "centralized")
         self.robots: dict[str, RobotProtocol] = {}
         self.stats = ProtocolStats()
@@ -187,6 +206,10 @@ class SwitchingProtocol:
         env, cfg = self.env, self.config
         coordinator = cfg.coordinator if cfg.coordinator is not None else env.leader
         self._team = Team(env, cfg, coordinator, self._memo)
+        if self.diagnosis is not None:
+            self.diagnosis.reset()
+            if self._own_watch:
+                self.diagnosis.watch.reset()
         self._big_loss = cfg.big_loss if cfg.big_loss is not None else env.options.big_loss
         timed = cfg.variant in TIMEOUT_VARIANTS
         self._grace = self._big_loss if cfg.adoption and timed else 0
@@ -258,6 +281,9 @@ class SwitchingProtocol:
         """
         names = self._team.names
         rows = [observations.get(name) for name in names]
+        if self._own_watch:
+            assert self.diagnosis is not None
+            self.diagnosis.watch.observe(np.stack([self._row(row) for row in rows])[None])
         lost = [row is not None and self._lost(row) for row in rows]
         if inboxes is None:
             mail = [row is not None and row[_INBOX] > 0 for row in rows]
@@ -269,6 +295,21 @@ class SwitchingProtocol:
         if inboxes is None:
             return frozenset(names[i] for i in self.busy_step(lost))
         return frozenset(names[i] for i in self.busy_step(lost, mail, inboxes))
+
+    def _row(self, row: np.ndarray | None) -> np.ndarray:
+        """An observation row, or zeros for a robot without one."""
+        return np.zeros(layout.OBSERVATION_SIZE, np.float32) if row is None else row
+
+    def commanded(self, actions: Mapping[str, np.ndarray]) -> None:
+        """``dynamic-diagnose`` with its own pan watch: the actions chosen after :meth:`step`.
+
+        Each robot's pan-rate command (the action's third number) is what its
+        diagnosis compares its next measured pan with; other variants ignore it.
+        """
+        if self._own_watch:
+            assert self.diagnosis is not None
+            rates = [float(actions[n][2]) if n in actions else 0.0 for n in self._team.names]
+            self.diagnosis.watch.command(np.array([rates]))
 
     def busy_step(
         self,
@@ -372,6 +413,8 @@ class SwitchingProtocol:
                 continue
             edge = self._team.held_edge(robot.id)
             if edge is not None:
+                if self.diagnosis is not None and robot.state == MOVING:
+                    self._team.diagnoses[edge] = self.diagnosis.diagnose(edge)
                 report(edge)
 
     def _delivering(self) -> bool:

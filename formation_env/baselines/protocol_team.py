@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import NamedTuple
 
+from formation_env.baselines.diagnosis import rule_out
 from formation_env.baselines.messages import LostEdge, ProtocolConfig
 from formation_env.core.team import TeamControls
 from formation_env.errors import NoLegalControlGraphError
@@ -68,6 +69,9 @@ class Team:
         self.initiators: list[str] = []
         self.affected: set[int] = set()
         self.recomputed = False
+        # ``dynamic-diagnose``: per lost edge, the edges its loss report rules out
+        # (what the "wait" carries; a robot that records the loss records these).
+        self.diagnoses: dict[LostEdge, tuple[LostEdge, ...]] = {}
         # Algorithm 9 is a pure function of the multi-graph, the old graph, the
         # lost robots and the table: robots that saw the same losses compute the
         # same graph, so each distinct recomputation is done once (None: no legal
@@ -122,6 +126,9 @@ class Team:
     ) -> Recomputed:
         """Record ``losses`` in ``table`` and recompute from ``old`` (Algorithms 8, 9).
 
+        ``dynamic-diagnose`` also sets to 1 the entries of the edges each
+        loss's report rules out (:attr:`diagnoses`).
+
         Memoised on the identity of ``old`` and ``table`` (the entry keeps
         both alive, so their ids are not reused): robots that share both
         objects and know the same losses get the same result objects, which
@@ -130,7 +137,8 @@ class Team:
         """
         edges = tuple(sorted(losses.values()))
         robots = sorted(self.index[s] for s in losses)
-        key = (id(old), id(table), edges, tuple(robots))
+        ruled = tuple(self.diagnoses.get(edge, ()) for edge in edges)
+        key = (id(old), id(table), edges, tuple(robots), ruled)
         hit = self._recomputed.get(key)
         if hit is not None and hit[0] is old and hit[1] is table:
             return hit[2]
@@ -138,6 +146,8 @@ class Team:
         if self.config.variant != "static":
             for edge in edges:
                 new_table = new_table.record_loss(*edge)
+            if any(ruled):
+                new_table = rule_out(new_table, (e for edges_out in ruled for e in edges_out))
         result = Recomputed(
             new_table,
             robots,

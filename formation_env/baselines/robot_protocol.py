@@ -42,7 +42,7 @@ __all__ = [
 ]  # Team: see protocol_team
 
 MOVING, WAITING = "moving", "waiting"
-TIMEOUT_VARIANTS = ("static", "dynamic")
+TIMEOUT_VARIANTS = ("static", "dynamic", "dynamic-diagnose")
 """Variants synchronised by timers (Algorithm 7), not by acknowledgements."""
 _ORDERED_VARIANTS = ("dynamic-ack", "centralized")
 

@@ -80,8 +80,8 @@ def add_episode_commands(sub: Any) -> None:
     run.add_argument(
         "--policy",
         default="dynamic",
-        help="fixed, static, dynamic, dynamic-ack, centralized, or a model directory "
-        "(or its model.zip) written by train",
+        help="fixed, static, dynamic, dynamic-diagnose, dynamic-ack, centralized, or a model "
+        "directory (or its model.zip) written by train",
     )
     run.add_argument(
         "--scenario",

@@ -331,7 +331,7 @@ def test_bad_protocol_arguments_name_the_field():
 
 
 def test_variants_and_defaults():
-    assert VARIANTS == ("static", "dynamic", "dynamic-ack", "centralized")
+    assert VARIANTS == ("static", "dynamic", "dynamic-diagnose", "dynamic-ack", "centralized")
     c = ProtocolConfig()
     assert (c.variant, c.timeout, c.retransmit, c.give_up, c.big_loss) == (
         "dynamic",
