@@ -18,7 +18,8 @@ removed), on top of the usual update of the lost edge. Two causes:
   at the loss, the head is stuck at its measured pan and
   :func:`outside_stuck_view` rules out every edge of that sensor whose
   target's bearing in the formation lies outside the field of view there.
-* **Colour.** A loss is *unseen* when the robot never detected its target
+* **Colour.** A loss the stuck pan explains says nothing of colour and is
+  not counted here. Otherwise a loss is *unseen* when the robot never detected its target
   since it took the edge (its last reading is empty: the env forgets it when
   a target is set). Per sensor and marker colour the robot keeps a *run* of
   losses: a seen loss of a colour-``c`` target with sensor ``k`` starts a new
@@ -223,13 +224,13 @@ class Diagnosis:
         self._runs = {}
 
     def diagnose(self, edge: LostEdge) -> tuple[LostEdge, ...]:
-        """The edges ``edge.robot``'s loss of ``edge`` rules out, sorted (empty: no cause)."""
+        """The edges ``edge.robot``'s loss of ``edge`` rules out, by target (empty: no cause)."""
         v, u, k = edge
         obs = self.watch.observation[self.row, v]
-        ruled: set[LostEdge] = set()
         if self.watch.stuck_steps[self.row, v] >= STUCK_STEPS:
+            # the pan explains the loss: it says nothing of the target's colour
             fov = (float(obs[_FOV_MIN]), float(obs[_FOV_MAX]))
-            ruled.update(outside_stuck_view(self.multigraph, v, k, float(obs[_PAN]), fov))
+            return outside_stuck_view(self.multigraph, v, k, float(obs[_PAN]), fov)
         colour = self.markers[u]
         key = (v, k, colour)
         if obs[_LAST_SEPARATION] > 0:  # seen since the edge was taken: a new run
@@ -237,6 +238,4 @@ class Diagnosis:
         else:
             self._runs.setdefault(key, []).append(u)
         carriers = colour_ruled_out(self.multigraph, v, k, colour, self.markers)
-        if colour_run_complete(self._runs[key], len(carriers)):
-            ruled.update(carriers)
-        return tuple(sorted(ruled))
+        return carriers if colour_run_complete(self._runs[key], len(carriers)) else ()

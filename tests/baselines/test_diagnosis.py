@@ -154,6 +154,11 @@ def test_diagnose_stuck_pan_only_after_enough_disagreements() -> None:
     assert _loss(d, 0, seen=True, pan_deg=30.0) == ()
     d.watch.stuck_steps[0, SHAYKE] = STUCK_STEPS
     assert _loss(d, 0, seen=True, pan_deg=30.0) == edges(SHAYKE, 0, 2)
+    # unseen losses the stuck pan explains do not count towards a colour
+    for _ in range(3):
+        assert _loss(d, 1, seen=False, pan_deg=30.0) == edges(SHAYKE, 0, 2)
+    d.watch.stuck_steps[0, SHAYKE] = 0
+    assert _loss(d, 1, seen=False) == ()  # a run of one
 
 
 def test_diagnose_colour_from_runs_of_unseen_losses() -> None:
