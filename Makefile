@@ -49,6 +49,7 @@ bench: install
 	$(BIN)/python benchmarks/bench_env.py
 	$(BIN)/python benchmarks/bench_vector.py
 	$(BIN)/python benchmarks/bench_allocation.py
+	$(BIN)/python benchmarks/bench_diagnosis.py
 
 # Mutation testing of the modules that decide results ([tool.mutmut] in
 # pyproject.toml); long (hours on two cores), resumable, not part of `test`.
