@@ -4,7 +4,7 @@ Run as ``.venv/bin/python benchmarks/bench_diagnosis.py [--seeds 10]``.
 
 The switching experiment's settings (``aibo-diamond`` on ``straight-6m``,
 ``blob-bursts`` noise, the protocol's ``adoption`` on), one fault per
-condition, the same seeds for both policies:
+condition, the same seeds for both policies; on ``aibo-diamond``:
 
 * ``none``: no fault (what diagnosis costs when nothing is broken: noise
   losses may look like a colour the robot cannot see);
@@ -13,7 +13,11 @@ condition, the same seeds for both policies:
 * ``stuck-pan:Shayke:30@1``: stuck at 30 degrees from 1 s: only Ubu (+10)
   stays in view;
 * ``colour-blind:Shayke:orange@1``: from 1 s Shayke's head misses orange,
-  the marker of Gavri, its first target.
+  the marker of Gavri, its first target;
+
+and on ``square-8`` (eight robots: the palette's colours come round again),
+``colour-blind:r3:pink@1``: r3 follows the leader r1 and can also follow r7,
+both pink, so the colour is ruled out only after losses of both.
 
 Per condition and metric (switches, time connected %, course time s) the
 table gives each policy's mean, the Welch difference ``diagnose - dynamic``
@@ -28,7 +32,18 @@ from formation_env.baselines.batch import run_scripted_batch
 from formation_env.evaluation.stats import holm, mean_difference, welch
 from formation_env.world.noise import noise_model
 
-FAULTS = ("none", "stuck-pan:Shayke:60", "stuck-pan:Shayke:30@1", "colour-blind:Shayke:orange@1")
+CONDITIONS = (
+    *(
+        ("aibo-diamond", fault)
+        for fault in (
+            "none",
+            "stuck-pan:Shayke:60",
+            "stuck-pan:Shayke:30@1",
+            "colour-blind:Shayke:orange@1",
+        )
+    ),
+    ("square-8", "colour-blind:r3:pink@1"),
+)
 POLICIES = ("dynamic", "dynamic-diagnose")
 METRICS = (
     ("switches", "switches"),
@@ -43,12 +58,12 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=10)
     seeds = list(range(parser.parse_args().seeds))
     rows = []
-    for fault in FAULTS:
+    for scenario, fault in CONDITIONS:
         values = {}
         for policy in POLICIES:
             results = run_scripted_batch(
                 policy,
-                "aibo-diamond",
+                scenario,
                 "straight-6m",
                 seeds,
                 faults=() if fault == "none" else (fault,),
@@ -58,9 +73,9 @@ def main() -> None:
             values[policy] = {key: [r.metrics[key] for r in results] for key, _ in METRICS}
         for key, label in METRICS:
             a, b = values["dynamic"][key], values["dynamic-diagnose"][key]
-            rows.append((fault, label, a, b, mean_difference(a, b), welch(a, b)))
+            rows.append((f"{scenario} {fault}", label, a, b, mean_difference(a, b), welch(a, b)))
     adjusted = holm(row[5] for row in rows)
-    print("| fault | metric | dynamic | diagnose | diff [95% CI] | p (Holm) |")
+    print("| condition | metric | dynamic | diagnose | diff [95% CI] | p (Holm) |")
     print("|---|---|---|---|---|---|")
     for (fault, label, a, b, (d, low, high), _), p in zip(rows, adjusted, strict=True):
         print(
