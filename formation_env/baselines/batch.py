@@ -31,7 +31,7 @@ from formation_env.baselines.batch_kernels import (
     record_step,
     scan_protocols,
 )
-from formation_env.baselines.diagnosis import PanWatch
+from formation_env.baselines.diagnosis import DIAGNOSE, PanWatch
 from formation_env.baselines.episode import (
     EpisodeRecorder,
     EpisodeResult,
@@ -238,9 +238,7 @@ class ScriptedTeams:
         memo: ReassignMemo = {}  # every team's Algorithm 9 results (one multi-graph)
         # dynamic-diagnose: every team's commanded and measured pans, fed here
         self._watch = (
-            PanWatch(core.max_pan_rate, options.dt, core.num_teams)
-            if policy == "dynamic-diagnose"
-            else None
+            PanWatch(core.max_pan_rate, options.dt, core.num_teams) if policy == DIAGNOSE else None
         )
         self.controller = BatchFormationController(
             list(core.names), options.dt, options.dynamics, core.num_teams, **gains

@@ -37,18 +37,21 @@ readings; never from the world's truth.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from formation_env.baselines.messages import LostEdge
 from formation_env.envs import layout
+from formation_env.envs.options import team_markers
 from formation_env.graphs.multigraph import MonitoringMultigraph
 from formation_env.graphs.switching import ImpossibleMonitoringTable
 
 __all__ = [
+    "DIAGNOSE",
     "PAN_TOLERANCE",
     "STUCK_STEPS",
     "Diagnosis",
@@ -60,6 +63,9 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+DIAGNOSE = "dynamic-diagnose"
+"""The protocol variant that diagnoses its losses."""
 
 PAN_TOLERANCE = math.radians(1.0)
 """Pan difference that counts, rad (1 degree; float32 readings are far finer)."""
@@ -217,11 +223,45 @@ class Diagnosis:
         self.markers = tuple(markers)
         self.watch = watch
         self.row = row
+        self.own_watch = False
         self._runs: dict[tuple[int, int, str], list[int]] = {}
 
+    @classmethod
+    def of(cls, env: Any, pan_watch: tuple[PanWatch, int] | None = None) -> Diagnosis:
+        """The diagnosis of ``env``'s team (a ``formation_v0`` env or a team view).
+
+        Args:
+            env: The team.
+            pan_watch: A pan watch of several teams fed by the caller and the
+                team's row in it; ``None``: its own, fed by :meth:`observe`
+                and :meth:`commanded`.
+        """
+        own = pan_watch is None
+        if pan_watch is None:
+            rates = np.array([d.max_pan_rate for d in env.options.dynamics])
+            pan_watch = (PanWatch(rates, env.options.dt), 0)
+        multigraph = env.monitoring_multigraph
+        diagnosis = cls(multigraph, team_markers(multigraph.scenario), *pan_watch)
+        diagnosis.own_watch = own
+        return diagnosis
+
     def reset(self) -> None:
-        """Forget every robot's runs of losses."""
+        """Forget every robot's runs of losses (and the pans of its own watch)."""
         self._runs = {}
+        if self.own_watch:
+            self.watch.reset()
+
+    def observe(self, rows: Sequence[NDArray[np.float32] | None]) -> None:
+        """Its own watch: this step's observation of each robot (``None``: zeros)."""
+        if self.own_watch:
+            blank = np.zeros(layout.OBSERVATION_SIZE, np.float32)
+            self.watch.observe(np.stack([blank if r is None else r for r in rows])[None])
+
+    def commanded(self, names: Sequence[str], actions: Mapping[str, NDArray[Any]]) -> None:
+        """Its own watch: the actions chosen from the observations (a missing one: no pan)."""
+        if self.own_watch:
+            rates = [float(actions[n][2]) if n in actions else 0.0 for n in names]
+            self.watch.command(np.array([rates]))
 
     def diagnose(self, edge: LostEdge) -> tuple[LostEdge, ...]:
         """The edges ``edge.robot``'s loss of ``edge`` rules out, by target (empty: no cause)."""

@@ -95,7 +95,7 @@ from typing import Any
 
 import numpy as np
 
-from formation_env.baselines.diagnosis import Diagnosis, PanWatch
+from formation_env.baselines.diagnosis import DIAGNOSE, Diagnosis, PanWatch
 from formation_env.baselines.messages import (
     VARIANTS,
     ProtocolConfig,
@@ -112,7 +112,6 @@ from formation_env.baselines.robot_protocol import (
 )
 from formation_env.core.team import TeamControls
 from formation_env.envs import layout
-from formation_env.envs.options import team_markers
 from formation_env.errors import ScenarioError
 from formation_env.frozen import FrozenMapping
 from formation_env.graphs.switching import ImpossibleMonitoringTable, additive_update
@@ -188,14 +187,7 @@ class SwitchingProtocol:
         self.env = env
         self.config = config
         self._memo = reassign_memo
-        self.diagnosis: Diagnosis | None = None
-        self._own_watch = False
-        if config.variant == "dynamic-diagnose":
-            if pan_watch is None:
-                rates = np.array([d.max_pan_rate for d in env.options.dynamics])
-                pan_watch, self._own_watch = (PanWatch(rates, env.options.dt), 0), True
-            markers = team_markers(env.monitoring_multigraph.scenario)
-            self.diagnosis = Diagnosis(env.monitoring_multigraph, markers, *pan_watch)
+        self.diagnosis = Diagnosis.of(env, pan_watch) if config.variant == DIAGNOSE else None
         self._losses_first = config.variant in ("dynamic-ack", "centralized")
         self.robots: dict[str, RobotProtocol] = {}
         self.stats = ProtocolStats()
@@ -208,8 +200,6 @@ class SwitchingProtocol:
         self._team = Team(env, cfg, coordinator, self._memo)
         if self.diagnosis is not None:
             self.diagnosis.reset()
-            if self._own_watch:
-                self.diagnosis.watch.reset()
         self._big_loss = cfg.big_loss if cfg.big_loss is not None else env.options.big_loss
         timed = cfg.variant in TIMEOUT_VARIANTS
         self._grace = self._big_loss if cfg.adoption and timed else 0
@@ -281,9 +271,8 @@ class SwitchingProtocol:
         """
         names = self._team.names
         rows = [observations.get(name) for name in names]
-        if self._own_watch:
-            assert self.diagnosis is not None
-            self.diagnosis.watch.observe(np.stack([self._row(row) for row in rows])[None])
+        if self.diagnosis is not None:
+            self.diagnosis.observe(rows)
         lost = [row is not None and self._lost(row) for row in rows]
         if inboxes is None:
             mail = [row is not None and row[_INBOX] > 0 for row in rows]
@@ -296,20 +285,10 @@ class SwitchingProtocol:
             return frozenset(names[i] for i in self.busy_step(lost))
         return frozenset(names[i] for i in self.busy_step(lost, mail, inboxes))
 
-    def _row(self, row: np.ndarray | None) -> np.ndarray:
-        """An observation row, or zeros for a robot without one."""
-        return np.zeros(layout.OBSERVATION_SIZE, np.float32) if row is None else row
-
     def commanded(self, actions: Mapping[str, np.ndarray]) -> None:
-        """``dynamic-diagnose`` with its own pan watch: the actions chosen after :meth:`step`.
-
-        Each robot's pan-rate command (the action's third number) is what its
-        diagnosis compares its next measured pan with; other variants ignore it.
-        """
-        if self._own_watch:
-            assert self.diagnosis is not None
-            rates = [float(actions[n][2]) if n in actions else 0.0 for n in self._team.names]
-            self.diagnosis.watch.command(np.array([rates]))
+        """The actions chosen after :meth:`step` (``dynamic-diagnose``: its pan commands)."""
+        if self.diagnosis is not None:
+            self.diagnosis.commanded(self._team.names, actions)
 
     def busy_step(
         self,
