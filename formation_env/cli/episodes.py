@@ -80,8 +80,8 @@ def add_episode_commands(sub: Any) -> None:
     run.add_argument(
         "--policy",
         default="dynamic",
-        help="fixed, static, dynamic, dynamic-ack, centralized, or a model directory "
-        "(or its model.zip) written by train",
+        help="fixed, static, dynamic, dynamic-diagnose, dynamic-ack, centralized, or a model "
+        "directory (or its model.zip) written by train",
     )
     run.add_argument(
         "--scenario",
@@ -96,7 +96,8 @@ def add_episode_commands(sub: Any) -> None:
         default=[],
         metavar="SPEC",
         help="KIND:ROBOT[/SENSOR][:ANGLE][@START[+DURATION]], e.g. stuck-pan:Shayke:60 "
-        "(repeatable; kinds: stuck-pan, blind, dead-sensor, mute)",
+        "or colour-blind:ROBOT[/SENSOR]:COLOUR (repeatable; kinds: stuck-pan, blind, "
+        "dead-sensor, mute, colour-blind)",
     )
     run.add_argument(
         "--message-loss", type=float, default=0.0, help="per-receiver message loss, in [0, 1]"
