@@ -47,17 +47,16 @@ equally easy to see (thesis Chapter 6)."""
 def robot_marker(scenario: Scenario, robot: int) -> str:
     """The marker colour robot id ``robot`` of ``scenario`` carries.
 
-    ``Robot.marker`` comes with the scenario-format extensions; a robot
-    without one carries the colour :data:`MARKER_PALETTE` gives its id, as
-    the world has it today.
+    Its scenario ``marker`` when it has one; a robot without one carries the
+    colour :data:`MARKER_PALETTE` gives its id.
 
     Example:
         >>> from formation_env.presets import preset
         >>> robot_marker(preset("aibo-diamond"), 1)
         'pink'
     """
-    marker = getattr(scenario.robots[robot], "marker", None)
-    return str(marker) if marker is not None else MARKER_PALETTE[robot % len(MARKER_PALETTE)][0]
+    marker = scenario.robots[robot].marker
+    return marker if marker is not None else MARKER_PALETTE[robot % len(MARKER_PALETTE)][0]
 
 
 def team_markers(scenario: Scenario) -> tuple[str, ...]:
