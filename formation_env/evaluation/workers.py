@@ -65,6 +65,7 @@ def map_rows(
     with kept_interrupts():
         if workers == 1:
             return list(_progress(_serial(function, items), len(items), progress, unit))
+        others = set(multiprocessing.active_children())
         pool = ProcessPoolExecutor(
             max_workers=min(workers, len(items)),
             mp_context=multiprocessing.get_context("spawn"),
@@ -73,7 +74,7 @@ def map_rows(
         try:
             rows = list(_progress(pool.map(function, items), len(items), progress, unit))
         except BaseException:
-            _stop(pool)
+            _stop(pool, others)
             raise
         pool.shutdown()
         return rows
@@ -91,18 +92,27 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _stop(pool: ProcessPoolExecutor) -> None:
+def _stop(pool: ProcessPoolExecutor, others: set[Any]) -> None:
     """Stop ``pool`` now: drop the queued items and end its worker processes.
 
-    Python 3.14 has :meth:`ProcessPoolExecutor.terminate_workers` for this;
-    before it, the pool's own table of its processes is the only complete list
-    (a snapshot of the children can miss a worker the pool starts meanwhile).
+    The workers are ended from the pool's own table of its processes and, once
+    the pool's manager thread (the only thing that starts workers) has ended,
+    once more from the children of this process that are not ``others``: on a
+    loaded machine the first sweep can miss a worker started meanwhile.
+    Python 3.14's :meth:`ProcessPoolExecutor.terminate_workers` would do the
+    first sweep; this works before it too.
     """
-    processes = list(getattr(pool, "_processes", {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)
+    processes = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
-    terminate = getattr(pool, "terminate_workers", None)
-    if terminate is not None:
-        terminate()
+    _end(processes)
+    if manager is not None:
+        manager.join(timeout=10)
+    _end([p for p in multiprocessing.active_children() if p not in others])
+
+
+def _end(processes: list[Any]) -> None:
+    """Terminate ``processes`` and wait for them."""
     for process in processes:
         process.terminate()
     for process in processes:
