@@ -28,6 +28,7 @@ __all__ = [
     "new_file",
     "normal_mode",
     "replace_directory",
+    "replaced_file",
     "save_figure_file",
 ]
 
@@ -148,11 +149,35 @@ def new_file(path: str | Path, field: str) -> Iterator[Path]:
     check_output(target, field, directory=False)
     created = _make_parents(target, field)
     try:
+        with replaced_file(target, field) as temp:
+            yield temp
+    except BaseException:
+        _remove_created(created)
+        raise
+
+
+@contextmanager
+def replaced_file(path: str | Path, field: str | None = None) -> Iterator[Path]:
+    """Yield a temporary sibling of ``path``; rename it to ``path`` when the block succeeds.
+
+    The temporary file has ``path``'s suffix (writers that pick a format by
+    suffix still work) and gets the mode of a normal write
+    (:func:`normal_mode`) before the rename, so a reader never sees a
+    half-written file. On failure or interruption it is removed. The
+    directory of ``path`` must exist.
+
+    Raises:
+        ScenarioError: The temporary file cannot be created, when ``field``
+            is given (named by it); otherwise the ``OSError`` propagates.
+    """
+    target = Path(path)
+    try:
         handle, name = tempfile.mkstemp(
             prefix=f".{target.stem}.", suffix=f".partial{target.suffix}", dir=target.parent
         )
     except OSError as error:
-        _remove_created(created)
+        if field is None:
+            raise
         raise ScenarioError(field, f"cannot write {str(target)!r}: {error.strerror}") from None
     os.close(handle)
     temp = Path(name)
@@ -162,7 +187,6 @@ def new_file(path: str | Path, field: str) -> Iterator[Path]:
         os.replace(temp, target)
     except BaseException:
         temp.unlink(missing_ok=True)
-        _remove_created(created)
         raise
 
 
@@ -198,13 +222,6 @@ def save_figure_file(figure: Any, path: Path, **savefig: Any) -> Path:
     ``savefig`` is passed to :meth:`matplotlib.figure.Figure.savefig`
     (``format``, ``dpi``, ...).
     """
-    handle, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            figure.savefig(stream, **savefig)
-        os.chmod(temp, normal_mode(directory=False))
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
+    with replaced_file(path) as temp, open(temp, "wb") as stream:
+        figure.savefig(stream, **savefig)
     return path

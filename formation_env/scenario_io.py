@@ -34,6 +34,7 @@ from typing import Any
 import yaml
 
 from formation_env.errors import ScenarioError
+from formation_env.files import replaced_file
 from formation_env.intervals import Interval, format_decimal, to_decimal
 from formation_env.scenario import (
     ATTRIBUTES,
@@ -383,6 +384,5 @@ def save_scenario(scenario: Scenario, path: str | Path) -> None:
         text = json.dumps(scenario_to_dict(scenario), indent=2) + "\n"
     else:
         text = scenario_to_yaml(scenario)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
+    with replaced_file(path) as temp:
+        temp.write_text(text, encoding="utf-8")

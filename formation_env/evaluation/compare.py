@@ -213,8 +213,7 @@ def compare(
     for policy in policies:
         if _kind(policy) == "model":
             _check_model(policy, scenario)
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
-        raise ScenarioError("trials", f"expected a whole number >= 1, got {trials!r}")
+    check_whole(trials, "trials")
     check_backend(workers, backend)
     check_seed(seed)
     noise_model(noise)

@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from formation_env.arguments import check_seed
+from formation_env.arguments import check_seed, check_whole
 from formation_env.baselines import METRIC_KEYS
 from formation_env.errors import ScenarioError
 from formation_env.evaluation.experiments import EXPERIMENTS, experiment
@@ -116,8 +116,7 @@ def evaluate(
         ScenarioError: A bad argument, named; nothing is written then.
     """
     names = experiment_names(experiments)
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
-        raise ScenarioError("trials", f"expected a whole number >= 1, got {trials!r}")
+    check_whole(trials, "trials")
     check_backend(workers, backend)
     if sweep not in SWEEPS:
         raise ScenarioError("sweep", f"expected one of {[s for s in SWEEPS if s]}, got {sweep!r}")

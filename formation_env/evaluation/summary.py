@@ -14,7 +14,6 @@ from __future__ import annotations
 import csv
 import math
 import os
-import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from itertools import combinations
 from pathlib import Path
@@ -23,7 +22,7 @@ from typing import Any
 from formation_env.baselines import METRIC_KEYS
 from formation_env.errors import ScenarioError
 from formation_env.evaluation.stats import mean_ci, welch
-from formation_env.files import normal_mode
+from formation_env.files import replaced_file
 from formation_env.jsonable import json_ready
 
 __all__ = ["metric_values", "summarise", "write_csv"]
@@ -147,16 +146,9 @@ def write_csv(rows: Sequence[Row], path: str | os.PathLike[str]) -> Path:
     """
     target = Path(path)
     columns = list(dict.fromkeys(column for row in rows for column in row))
-    fd, temp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as handle:
-            writer = csv.DictWriter(handle, fieldnames=columns, restval="")
-            writer.writeheader()
-            for row in rows:
-                writer.writerow({k: "" if v is None else v for k, v in row.items()})
-        os.chmod(temp, normal_mode(directory=False))
-        os.replace(temp, target)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
+    with replaced_file(target) as temp, open(temp, "w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns, restval="")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: "" if v is None else v for k, v in row.items()})
     return target

@@ -12,6 +12,7 @@ import json
 from collections.abc import Iterable
 from pathlib import Path
 
+from formation_env.files import replaced_file
 from formation_env.graphs.control import control_graph
 from formation_env.graphs.export import control_graph_to_json, format_exact
 from formation_env.graphs.multigraph import monitoring_multigraph
@@ -21,9 +22,8 @@ __all__ = ["write_preset_graphs"]
 
 
 def _write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
+    with replaced_file(path) as temp:
+        temp.write_text(text, encoding="utf-8")
 
 
 def write_preset_graphs(

@@ -46,7 +46,7 @@ def model(ray_session: None, tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_training_writes_a_model_directory(model: Path) -> None:
     assert model.name == "rllib-ppo-aibo-diamond-0"
     assert (model / "checkpoint" / "learner_group" / "learner" / "rl_module" / "shared").is_dir()
-    assert not list(model.parent.glob(".*.tmp"))
+    assert not list(model.parent.glob(".*"))  # no temporary directory left
     data = json.loads((model / "config.json").read_text())
     assert data["algo"] == "rllib-ppo"
     assert data["timesteps"] == 200
