@@ -10,7 +10,7 @@ from typing import Any
 from formation_env.cli.common import json_text, table
 from formation_env.errors import ScenarioError
 from formation_env.files import check_output, new_directory, new_file
-from formation_env.graphs.export import format_exact
+from formation_env.graphs.export import EDGE_COLUMNS, edge_rows, format_exact
 from formation_env.scenario_io import resolve_scenario
 
 __all__ = ["add_graph_commands"]
@@ -38,20 +38,10 @@ def _graph(args: argparse.Namespace) -> int:
     )
     print()
     rows = [
-        [
-            e.follower,
-            e.target,
-            e.sensor,
-            format_exact(e.weight),
-            format_exact(e.path_cost),
-            str(e.hops),
-            f"{e.separation:.2f}",
-            f"{e.bearing:.2f}",
-        ]
-        for e in graph.edges()
+        [*row, f"{e.separation:.2f}", f"{e.bearing:.2f}"]
+        for row, e in zip(edge_rows(graph), graph.edges(), strict=True)
     ]
-    header = ["follower", "target", "sensor", "weight", "path cost", "hops"]
-    print(table(rows, [*header, f"separation ({unit})", "bearing (deg)"]))
+    print(table(rows, [*EDGE_COLUMNS, f"separation ({unit})", "bearing (deg)"]))
     print()
     print(f"monitoring multi-graph: {mg.num_edges} edges")
     edges = [[e.source, e.target, e.sensor, format_exact(e.weight)] for e in mg.edges()]

@@ -16,7 +16,7 @@ def graphs_section(names: Sequence[str], folder: Path, draw: bool) -> str:
     """
     from formation_env.evaluation.report import markdown_table
     from formation_env.graphs.control import control_graph
-    from formation_env.graphs.export import format_exact
+    from formation_env.graphs.export import EDGE_COLUMNS, edge_rows
     from formation_env.graphs.gallery import write_preset_graphs
     from formation_env.graphs.multigraph import monitoring_multigraph
     from formation_env.presets import preset
@@ -26,25 +26,14 @@ def graphs_section(names: Sequence[str], folder: Path, draw: bool) -> str:
     targets: dict[str, dict[str, tuple[str, ...]]] = {}
     for name in names:
         graph = control_graph(monitoring_multigraph(preset(name)))
-        rows = [
-            [
-                e.follower,
-                e.target,
-                e.sensor,
-                format_exact(e.weight),
-                format_exact(e.path_cost),
-                e.hops,
-            ]
-            for e in graph.edges()
-        ]
+        rows = edge_rows(graph)
         parts = name.split("-")  # "stairs-9-type4-printed": formation stairs-9
         formation, team = "-".join(parts[:2]), "-".join(parts[2:])
         targets.setdefault(formation, {})[team] = tuple(str(r[1]) for r in rows)
         lines += [f"### {name} (leader {graph.leader_name})", ""]
         if draw:
             lines += [f"![{name}](graphs/{name}.png)", ""]
-        header = ["follower", "target", "sensor", "weight", "path cost", "hops"]
-        lines += [markdown_table(header, rows), ""]
+        lines += [markdown_table(EDGE_COLUMNS, rows), ""]
     lines += social_section(names)
     lines += ["### Do sensors change the monitoring rules? (Section 5.3)", ""]
     for formation, teams in targets.items():

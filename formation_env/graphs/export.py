@@ -19,11 +19,16 @@ from formation_env.graphs.control import ControlGraph
 from formation_env.graphs.multigraph import MonitoringMultigraph
 
 __all__ = [
+    "EDGE_COLUMNS",
     "control_graph_to_json",
     "control_graph_to_networkx",
+    "edge_rows",
     "format_exact",
     "multigraph_to_networkx",
 ]
+
+EDGE_COLUMNS: tuple[str, ...] = ("follower", "target", "sensor", "weight", "path cost", "hops")
+"""Headers of :func:`edge_rows`' columns."""
 
 
 def _nodes(graph: Any, multigraph: MonitoringMultigraph) -> None:
@@ -116,6 +121,24 @@ def control_graph_to_json(control_graph: ControlGraph) -> dict[str, Any]:
             for e in mg.edges()
         ],
     }
+
+
+def edge_rows(control_graph: ControlGraph) -> list[list[str]]:
+    """One text row per chosen edge, in follower id order (columns :data:`EDGE_COLUMNS`).
+
+    Weights and path costs are exact (:func:`format_exact`).
+    """
+    return [
+        [
+            e.follower,
+            e.target,
+            e.sensor,
+            format_exact(e.weight),
+            format_exact(e.path_cost),
+            str(e.hops),
+        ]
+        for e in control_graph.edges()
+    ]
 
 
 def format_exact(value: Fraction) -> str:
