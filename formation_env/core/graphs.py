@@ -76,9 +76,14 @@ class TeamGraphs:
         cyclic: ``(B,)`` whether some robots follow each other round.
         limits: The active sensors' limits.
         static_obs: ``(B, N, 22)`` observation columns fixed by the graph.
+        visibility: ``(B, N)`` factor of each robot's detection of its
+            target by the target's colour through its active sensor (from
+            ``target_factors``; 1 without them).
     """
 
-    def __init__(self, scenario: Scenario, num_teams: int) -> None:
+    def __init__(
+        self, scenario: Scenario, num_teams: int, target_factors: FloatArray | None = None
+    ) -> None:
         self.multigraph: MonitoringMultigraph = monitoring_multigraph(scenario)
         self.initial: ControlGraph = control_graph(self.multigraph)
         self.names = list(self.multigraph.names)
@@ -107,6 +112,9 @@ class TeamGraphs:
         self.limits = BatchLimits(
             *(np.repeat(getattr(t.geometry, name)[None], b, axis=0) for name in _LIMITS)
         )
+        # Per observer, sensor and target (N, K, N); None: every factor is 1.
+        self._factors = target_factors
+        self.visibility: FloatArray = np.repeat(self._visibility(t)[None], b, axis=0)
 
     @property
     def num_teams(self) -> int:
@@ -152,3 +160,15 @@ class TeamGraphs:
         self.static_obs[team] = s.static_obs
         for name in _LIMITS:
             getattr(self.limits, name)[team] = getattr(s.geometry, name)
+        if self._factors is not None:
+            self.visibility[team] = self._visibility(s)
+
+    def _visibility(self, state: ControlState) -> FloatArray:
+        """Each robot's colour factor for its target in ``state`` (the leader: its last robot's)."""
+        n = len(self.names)
+        if self._factors is None:
+            return np.ones(n)
+        # A robot without a target reads robot N - 1's, as the sensing kernel indexes it.
+        target = np.where(state.targets >= 0, state.targets, n - 1)
+        result: FloatArray = self._factors[np.arange(n), state.sensors, target]
+        return result

@@ -49,6 +49,7 @@ from formation_env.world.batch_physics import BatchWorld
 from formation_env.world.channel import BroadcastChannel
 from formation_env.world.contacts import ObstacleShapes
 from formation_env.world.courses import PathFollower, arena_for
+from formation_env.world.detection import CostTables, cost_factors, marker_factors
 from formation_env.world.faults import FaultState
 from formation_env.world.physics import World
 from formation_env.world.sensing import (
@@ -108,7 +109,11 @@ class TeamBatch:
             raise ScenarioError("num_envs", f"expected a whole number >= 1, got {num_teams!r}")
         self.options = options
         self.num_teams = b = int(num_teams)
-        self.graphs = TeamGraphs(options.scenario, b)
+        colours = team_markers(options.scenario)
+        factors = marker_factors(
+            options.scenario, colours, marker_visibility(options.detection, colours)
+        )
+        self.graphs = TeamGraphs(options.scenario, b, factors)
         self.names: tuple[str, ...] = tuple(self.graphs.names)
         self.n = n = len(self.names)
         dyn = options.dynamics
@@ -116,8 +121,11 @@ class TeamBatch:
         self.max_speed = np.array([dyn[i].max_speed for i in range(n)])
         self.max_turn = np.array([dyn[i].max_turn_rate for i in range(n)])
         self.max_pan_rate = np.array([dyn[i].max_pan_rate for i in range(n)])
-        self.visibility = marker_visibility(options.detection, self.names)
-        self.markers = team_markers(options.scenario)
+        self.markers = colours
+        # A world built from the tables: their factor, each step (None: not so built).
+        self._cost_tables = (
+            CostTables.of(options.scenario) if options.detection.from_costs else None
+        )
         self.segments = options.segments
         self.start: FloatArray = self.graphs.start
         lead = self.graphs.initial.leader
@@ -350,6 +358,16 @@ class TeamBatch:
             flags[:] = self._flags
             values[:] = self._values
         limits = g.limits
+        visibility = g.visibility
+        if self._cost_tables is not None:
+            visibility = visibility * cost_factors(
+                self._cost_tables,
+                self.world._positions,
+                self.world.headings,
+                self._pans,
+                g.targets,
+                g.sensors,
+            )
         sense_all(
             self.world._positions,
             self.world.headings,
@@ -361,7 +379,7 @@ class TeamBatch:
             limits.range_min,
             limits.range_max,
             self.radii,
-            self.visibility,
+            visibility,
             self.segments,
             self._model,
             self._detector,

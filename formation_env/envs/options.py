@@ -237,16 +237,18 @@ def _dynamics(scenario: Scenario, spec: Any) -> tuple[Dynamics, ...]:
 
 
 def _detection(scenario: Scenario, spec: Any) -> DetectionModel:
+    colours = team_markers(scenario)
     if spec is None:
-        visibility = {
-            r.name: MARKER_PALETTE[i % len(MARKER_PALETTE)][1]
-            for i, r in enumerate(scenario.robots)
-        }
-        return DetectionModel(marker_visibility=visibility)
+        palette = dict(MARKER_PALETTE)
+        return DetectionModel(marker_visibility={c: palette[c] for c in colours if c in palette})
     if not isinstance(spec, DetectionModel):
         raise ScenarioError("detection", f"expected a DetectionModel, got {spec!r}")
-    for name in spec.marker_visibility:
-        scenario.formation.index(name, "detection.marker_visibility")
+    for colour in spec.marker_visibility:
+        if colour not in colours:
+            raise ScenarioError(
+                "detection.marker_visibility",
+                f"no robot carries a {colour!r} marker; colours are {sorted(set(colours))}",
+            )
     return spec
 
 

@@ -105,7 +105,10 @@ def sense_all(
         range_min: Shortest distance measured, m.
         range_max: Longest distance measured, m.
         radii: ``(N,)`` body radii, m.
-        visibility: ``(N,)`` marker visibility as a target.
+        visibility: ``(B, N)`` factor of each observer's detection of its
+            current target by that target's colour (the model's visibility
+            and the active sensor's marker cost), and of any other factor
+            the caller folds in.
         segments: ``(S, 2, 2)`` obstacle segments, m.
         model: ``knee, falloff, base_probability, miss_correlation,
             distance_noise, bearing_noise, bursts, edge_width, pan_limit,
@@ -144,7 +147,7 @@ def sense_all(
             in_range = has and range_min[b, i] <= d <= range_max[b, i]
             clear = has and not _hidden(pos, b, i, u, radii, segments, vx, vy)
             visible = in_range and in_view and clear and working[b, i]
-            chance = (base * visibility[u]) * math.exp(max(d - knee, 0.0) * (-1.0 / falloff))
+            chance = (base * visibility[b, i]) * math.exp(max(d - knee, 0.0) * (-1.0 / falloff))
             if edge_width > 0.0:
                 gap = min(axis - fov_min[b, i], fov_max[b, i] - axis)
                 chance *= min(1.0, max(0.0, gap) / edge_width)

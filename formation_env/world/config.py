@@ -107,9 +107,13 @@ class DetectionModel:
         base_probability: Detection probability at short range, in [0, 1].
         knee: Distance in metres past which detection degrades.
         falloff: Metres over which the probability falls by a factor e.
-        marker_visibility: Per target robot name, a factor in [0, 1]; robots
-            not listed get ``default_visibility``.
-        default_visibility: Factor of robots not in ``marker_visibility``.
+        marker_visibility: Per marker colour, a factor in [0, 1] of detecting
+            a target that carries it, for every sensor (a sensor's own
+            ``marker_costs`` come on top, see
+            :mod:`formation_env.world.detection`); colours not listed get
+            ``default_visibility``. The env checks that some robot carries
+            each colour named.
+        default_visibility: Factor of colours not in ``marker_visibility``.
         distance_noise: Standard deviation of the measured distance, as a
             fraction of the true distance.
         bearing_noise: Standard deviation of the measured bearing, radians.
@@ -130,6 +134,13 @@ class DetectionModel:
             background stays lost for a while. In the env every chain starts
             at a detection (each robot has acquired its target at the start)
             and keeps its state while its pair is not watched.
+        from_costs: Also multiply the probability by ``exp(-(w_d c_d + w_f c_f
+            + w_p c_p))`` of the active sensor's own distance, field-of-view
+            and pan rows at the current distance, angle and pan (0 where no
+            finite row holds the value): a world in which the scenario's cost
+            tables are exactly right (:mod:`formation_env.world.detection`).
+            With ``base_probability=1`` and ``knee`` beyond the sensor's range
+            nothing else fades detection.
     """
 
     base_probability: float = 0.98
@@ -143,8 +154,13 @@ class DetectionModel:
     edge_width: float = 0.0
     pan_limit: float = math.pi
     pan_factor: float = 1.0
+    from_costs: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.from_costs, bool):
+            raise ScenarioError(
+                "detection.from_costs", f"expected true or false, got {self.from_costs!r}"
+            )
         _finite("detection", "edge_width", self.edge_width, low=0.0)
         _finite("detection", "pan_limit", self.pan_limit, low=0.0)
         _finite("detection", "pan_factor", self.pan_factor, low=0.0, high=1.0)

@@ -114,10 +114,15 @@ def _flags(value: object, n: int, name: str) -> BoolArray:
     return array
 
 
-def marker_visibility(model: DetectionModel, names: Sequence[str]) -> FloatArray:
-    """Per robot, the visibility factor of its marker under ``model``, shape (N,)."""
+def marker_visibility(model: DetectionModel, colours: Sequence[str]) -> FloatArray:
+    """Per robot, the visibility factor of its marker colour under ``model``, shape (N,).
+
+    Args:
+        model: The detection model (its ``marker_visibility`` is keyed by colour).
+        colours: The colour each robot carries, in id order.
+    """
     table = model.marker_visibility
-    return np.array([table.get(name, model.default_visibility) for name in names], np.float64)
+    return np.array([table.get(c, model.default_visibility) for c in colours], np.float64)
 
 
 def sense(
@@ -224,6 +229,8 @@ def sense_teams(
     segments: FloatArray,
     model: DetectionModel,
     rngs: Sequence[np.random.Generator],
+    *,
+    factors: FloatArray | None = None,
 ) -> Readings:
     """Sense every robot's target in ``B`` teams at once; :class:`Readings` of ``(B, N)``.
 
@@ -242,6 +249,9 @@ def sense_teams(
         segments: ``(S, 2, 2)`` obstacle segments, m (the same for every team).
         model: The detection model.
         rngs: One generator per team.
+        factors: ``(B, N)`` further factors of each observer's detection
+            probability (e.g. its sensor's marker cost for its target's
+            colour, :mod:`formation_env.world.detection`); ``None``: 1.
     """
     b, n = frame.targets.shape
     draws = np.empty((b, n))
@@ -259,6 +269,10 @@ def sense_teams(
         team, robot = np.indices((b, n)).reshape(2, -1)
         column = np.where(targets >= 0, targets, np.arange(n)).reshape(-1)
         detectors[team, robot, column] = np.asarray(previous).reshape(-1)
+    # The kernel takes each observer's factor for its own target.
+    observed = _floats(visibility)[np.where(targets >= 0, targets, n - 1)]
+    if factors is not None:
+        observed = observed * _per_robot(factors, b, n)
     flags = np.empty((b, n, 6), dtype=np.bool_)
     values = np.empty((b, n, 5))
     sense_all(
@@ -272,7 +286,7 @@ def sense_teams(
         _per_robot(limits.range_min, b, n),
         _per_robot(limits.range_max, b, n),
         _floats(radii),
-        _floats(visibility),
+        _floats(observed),
         _floats(segments.reshape(-1, 2, 2)),
         parameters,
         detectors,
