@@ -2,7 +2,8 @@
 
 Run as ``.venv/bin/python benchmarks/bench_diagnosis.py [--seeds 10]``.
 
-The switching experiment's settings (``aibo-diamond`` on ``straight-6m``,
+The conditions of the ``diagnosis`` experiment
+(``formation-env evaluate --experiment diagnosis``; ``straight-6m``,
 ``blob-bursts`` noise, the protocol's ``adoption`` on), one fault per
 condition, the same seeds for both policies; on ``aibo-diamond``:
 
@@ -29,21 +30,11 @@ from __future__ import annotations
 import argparse
 
 from formation_env.baselines.batch import run_scripted_batch
+from formation_env.evaluation.experiments import DIAGNOSIS_CONDITIONS
 from formation_env.evaluation.stats import holm, mean_difference, welch
 from formation_env.world.noise import noise_model
 
-CONDITIONS = (
-    *(
-        ("aibo-diamond", fault)
-        for fault in (
-            "none",
-            "stuck-pan:Shayke:60",
-            "stuck-pan:Shayke:30@1",
-            "colour-blind:Shayke:orange@1",
-        )
-    ),
-    ("square-8", "colour-blind:r3:pink@1"),
-)
+CONDITIONS = DIAGNOSIS_CONDITIONS
 POLICIES = ("dynamic", "dynamic-diagnose")
 METRICS = (
     ("switches", "switches"),

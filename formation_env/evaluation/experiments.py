@@ -21,6 +21,10 @@ the simulation agrees.
                    drawn and tabulated, each driven along ``straight-6m``
                    and ``turns``: fixed graph, switching, and switching
                    with the formation aids (``dynamic + aids``).
+``diagnosis``      Beyond the thesis (its Chapter 6): ``dynamic`` against
+                   ``dynamic-diagnose`` (failure diagnosis) under a stuck pan
+                   and a colour-blind sensor, and with no fault, on the
+                   diamond and the 8-robot square, ``blob-bursts`` noise.
 =================  ==========================================================
 
 Trial ``k`` of every condition has seed ``seed + k``: conditions see the same
@@ -35,6 +39,7 @@ from formation_env.errors import ScenarioError
 from formation_env.evaluation.bars import FIXED_BARS, SWITCHING_BARS
 from formation_env.evaluation.findings import (
     COURSE_FINDINGS,
+    DIAGNOSIS_FINDINGS,
     FIXED_FINDINGS,
     SWITCHING_FINDINGS,
 )
@@ -45,6 +50,7 @@ from formation_env.evaluation.variants import THESIS_VARIANTS, thesis_variant
 __all__ = [
     "AIDED",
     "COURSE_POLICIES",
+    "DIAGNOSIS_CONDITIONS",
     "EXPERIMENTS",
     "HETEROGENEOUS_COURSES",
     "HETEROGENEOUS_PRESETS",
@@ -184,6 +190,39 @@ def _heterogeneous(n: int, seed: int) -> list[Trial]:
     return out
 
 
+DIAGNOSIS_CONDITIONS: tuple[tuple[str, str], ...] = (
+    ("aibo-diamond", "none"),
+    ("aibo-diamond", "stuck-pan:Shayke:60"),
+    ("aibo-diamond", "stuck-pan:Shayke:30@1"),
+    ("aibo-diamond", "colour-blind:Shayke:orange@1"),
+    ("square-8", "colour-blind:r3:pink@1"),
+)
+"""``(scenario, fault)`` of the diagnosis experiment (``none``: no fault). On the
+diamond Shayke's targets lie at -20, +10 and -50 degrees: stuck at 60 degrees
+none is in view, at 30 degrees from 1 s only Ubu; Gavri, its first target,
+carries orange. On the square r3 can follow r1 and r7, both pink, so the
+colour is ruled out only after losses of both."""
+
+
+def _diagnosis(n: int, seed: int) -> list[Trial]:
+    return [
+        Trial(
+            f"{scenario}/{fault}/{policy}",
+            policy,
+            scenario,
+            "straight-6m",
+            seed + k,
+            faults=() if fault == "none" else (fault,),
+            noise="blob-bursts",
+            policy_params=ADOPTION,
+            labels=(("fault", fault),),
+        )
+        for scenario, fault in DIAGNOSIS_CONDITIONS
+        for policy in ("dynamic", "dynamic-diagnose")
+        for k in range(n)
+    ]
+
+
 EXPERIMENTS: dict[str, Experiment] = {
     "fixed": Experiment(
         "fixed",
@@ -314,6 +353,29 @@ EXPERIMENTS: dict[str, Experiment] = {
             ),
         ),
         graphs=HETEROGENEOUS_PRESETS,
+    ),
+    "diagnosis": Experiment(
+        "diagnosis",
+        "Failure diagnosis (beyond the thesis: its Chapter 6)",
+        "`dynamic` against `dynamic-diagnose`, which, when a robot's losses show a cause, "
+        "marks every target that cause rules out as impossible to monitor: a pan that does "
+        "not follow its command rules out the targets outside the stuck field of view, and "
+        "losing every target of one colour rules out that colour for the sensor. One fault "
+        "per condition (or none), the diamond and the 8-robot square on the straight 6 m "
+        "course, `blob-bursts` noise, the protocol's `adoption` on.",
+        _diagnosis,
+        ("scenario", "fault", "policy"),
+        "policy",
+        strata=("scenario", "fault"),
+        bars=tuple(
+            Bar(f"diagnosis_{metric}", metric, title, unit, "fault")
+            for metric, title, unit in (
+                ("switches", "Target switches", "count"),
+                ("connected_pct", "Time connected", "%"),
+                ("course_time_s", "Time to complete the course", "s"),
+            )
+        ),
+        expectations=DIAGNOSIS_FINDINGS,
     ),
 }
 """Every experiment by name, in the order ``all`` runs them."""

@@ -12,6 +12,7 @@ from formation_env.evaluation.spec import Better, Expectation
 
 __all__ = [
     "COURSE_FINDINGS",
+    "DIAGNOSIS_FINDINGS",
     "DISTANCE_MARGIN_MM",
     "FIXED_FINDINGS",
     "PERCENT_MARGIN",
@@ -337,3 +338,25 @@ COURSE_FINDINGS: tuple[Expectation, ...] = (
         for course in ("turns", "obstacles")
     )
 )
+
+
+DIAGNOSIS_FINDINGS: tuple[Expectation, ...] = (
+    Expectation(
+        "switches",
+        "dynamic",
+        "dynamic-diagnose",
+        "lower",
+        "diagnosis rules out every target a fault hides at once, so a robot stops trying "
+        "them one after another (proposed in the thesis's Section 6; beyond the thesis)",
+        significant=False,
+    ),
+    Expectation(
+        "connected_pct",
+        "dynamic",
+        "dynamic-diagnose",
+        "higher",
+        "fewer futile switches keep the team connected longer (beyond the thesis)",
+        significant=False,
+    ),
+)
+"""What diagnosis should do (the thesis proposes it and did not measure it)."""
