@@ -30,7 +30,7 @@ from formation_env.cli import build_parser, main
 
 ROOT = Path(__file__).parents[1]
 DOCS = ROOT / "docs"
-QUICK = {"presets", "show", "graph", "allocate"}
+QUICK = {"presets", "show", "graph", "allocate", "tasks"}
 
 _BLOCK = re.compile(r"^```(\w+)([^\n]*)\n(.*?)^```", re.S | re.M)
 _TITLE = re.compile(r'title="([^"]+)"')

@@ -22,6 +22,10 @@ Subcommands:
 * ``compare --policies static,dynamic,random,nearest,models/X [--scenario]
   [--trials 15] [--out results/compare]``: learned against scripted
   reassignment on held-out seeds, with the evaluation's statistics.
+* ``tasks [--json]``: the reassignment task suite; ``leaderboard --tasks all
+  --policies static,dynamic,nearest,models/X [--trials 30] [--out
+  results/leaderboard]``: every policy on every task, against the task's best
+  scripted policy.
 
 ``SCENARIO`` is a scenario file (YAML or JSON) or a preset name. Bad input
 (and an output that cannot be written) ends with exit status 2 and one line

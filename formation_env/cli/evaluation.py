@@ -1,4 +1,8 @@
-"""The evaluation subcommands: ``evaluate`` (the thesis's experiments) and ``compare``."""
+"""The evaluation subcommands: ``evaluate``, ``compare``, ``tasks`` and ``leaderboard``.
+
+``evaluate`` re-runs the thesis's experiments; ``compare`` and ``leaderboard`` score
+reassignment policies (the latter on the task suite of :mod:`formation_env.tasks`).
+"""
 
 from __future__ import annotations
 
@@ -56,6 +60,44 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tasks(args: argparse.Namespace) -> int:
+    import json
+
+    from formation_env.tasks import TASKS
+
+    if args.json:
+        print(json.dumps([t.describe() for t in TASKS.values()], indent=1))
+        return 0
+    for t in TASKS.values():
+        setting = [f"{t.scenario} on {t.course}", f"noise {t.noise}", f"big loss {t.big_loss}"]
+        setting += [f"fault {f}" for f in t.faults]
+        setting += [f"{int(t.message_loss * 100)}% messages lost"] if t.message_loss else []
+        setting += [f"{robot} wears {colour}" for robot, colour in t.markers]
+        print(f"{t.name}: {t.title}")
+        print(f"  {'; '.join(setting)}")
+        print(f"  why: {t.why}")
+    return 0
+
+
+def _leaderboard(args: argparse.Namespace) -> int:
+    from formation_env.evaluation.leaderboard import DEFAULT_POLICIES, leaderboard
+
+    report = leaderboard(
+        args.tasks,
+        args.policies.split(",") if args.policies is not None else DEFAULT_POLICIES,
+        trials=args.trials,
+        seed=args.seed,
+        workers=args.workers,
+        backend=args.backend,
+        ray_address=args.ray_address,
+        out=args.out,
+        progress=progress(args),
+        figures=not args.no_figures,
+    )
+    print(f"wrote {report.parent}/ (table: {report})")
+    return 0
+
+
 def _add_workers(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--workers", type=int, default=1, help="parallel processes (or Ray CPUs) running trials"
@@ -65,7 +107,7 @@ def _add_workers(parser: argparse.ArgumentParser) -> None:
 
 
 def add_evaluation_commands(sub: Any) -> None:
-    """Add ``evaluate`` and ``compare`` to the subparsers ``sub``."""
+    """Add ``evaluate``, ``compare``, ``tasks`` and ``leaderboard`` to the subparsers ``sub``."""
     evaluate = sub.add_parser(
         "evaluate", help="re-run the thesis's experiments and write tables, figures and a report"
     )
@@ -120,3 +162,26 @@ def add_evaluation_commands(sub: Any) -> None:
     add_progress(compare)
     compare.add_argument("--no-figures", action="store_true", help="no PNG figures")
     compare.set_defaults(func=_compare)
+
+    tasks = sub.add_parser("tasks", help="list the reassignment tasks the leaderboard runs")
+    tasks.add_argument("--json", action="store_true", help="print the tasks as JSON")
+    tasks.set_defaults(func=_tasks)
+
+    board = sub.add_parser(
+        "leaderboard", help="score reassignment policies on the task suite (held-out seeds)"
+    )
+    board.add_argument("--tasks", default="all", help="comma-separated task names, or all")
+    board.add_argument(
+        "--policies",
+        help="comma-separated: scripted policies, choosers and model directories "
+        "(default: static, dynamic, dynamic-diagnose, cost, nearest and random)",
+    )
+    board.add_argument("--trials", type=int, default=30, help="episodes per task and policy")
+    add_seed(board, 1_000_000, "first held-out seed, a whole number >= 0")
+    _add_workers(board)
+    board.add_argument(
+        "--out", default="results/leaderboard", help="output directory (replaced when complete)"
+    )
+    add_progress(board)
+    board.add_argument("--no-figures", action="store_true", help="no PNG figure")
+    board.set_defaults(func=_leaderboard)

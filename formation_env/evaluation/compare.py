@@ -48,14 +48,23 @@ from formation_env.evaluation.trials import (
     run_trial,
 )
 from formation_env.files import check_output, new_directory
+from formation_env.scenario import Scenario
+from formation_env.world.config import ChannelConfig, Fault
 from formation_env.world.noise import noise_model
+from formation_env.wrappers.choosers import CHOOSERS
 
-__all__ = ["HELD_OUT_SEED", "CompareTrial", "compare", "run_compare_trial"]
+__all__ = [
+    "CHOOSERS",
+    "HELD_OUT_SEED",
+    "CompareTrial",
+    "compare",
+    "policy_kind",
+    "run_compare_trial",
+    "run_policy",
+]
 
 HELD_OUT_SEED = 1_000_000
 """First seed of the comparison (training draws its episode seeds from its own generator)."""
-
-_CHOOSERS = ("keep", "random", "nearest", "cost")
 
 
 @dataclass(frozen=True)
@@ -83,10 +92,15 @@ class CompareTrial:
     focus: str | None = None
 
 
-def _kind(policy: str) -> str:
+def policy_kind(policy: str) -> str:
+    """``scripted``, ``chooser`` or ``model``: what ``policy`` names.
+
+    Raises:
+        ScenarioError: None of them (field ``policies``).
+    """
     if policy in POLICIES:
         return "scripted"
-    if policy in _CHOOSERS:
+    if policy in CHOOSERS:
         return "chooser"
     from formation_env.learning import model_directory
 
@@ -95,7 +109,7 @@ def _kind(policy: str) -> str:
     raise ScenarioError(
         "policies",
         f"{policy!r} is not a scripted policy ({', '.join(POLICIES)}), a chooser "
-        f"({', '.join(_CHOOSERS)}), a model directory or its model.zip",
+        f"({', '.join(CHOOSERS)}), a model directory or its model.zip",
     )
 
 
@@ -110,63 +124,102 @@ def _check_model(policy: str, scenario: str) -> None:
 
 def run_compare_trial(trial: CompareTrial) -> dict[str, Any]:
     """Run one comparison episode and flatten it into a row (the evaluation's columns)."""
-    kind = _kind(trial.policy)
+    return run_policy(
+        trial.policy,
+        trial.scenario,
+        trial.course,
+        trial.seed,
+        big_loss=trial.big_loss,
+        noise=trial.noise,
+        max_cycles=trial.max_cycles,
+        focus=trial.focus,
+    )
+
+
+def run_policy(
+    policy: str,
+    scenario: str | Scenario,
+    course: str | None,
+    seed: int,
+    *,
+    big_loss: int,
+    noise: str,
+    max_cycles: int,
+    focus: str | None = None,
+    faults: tuple[str, ...] = (),
+    message_loss: float = 0.0,
+    trained_on: str | None = None,
+) -> dict[str, Any]:
+    """One episode of a scripted policy, a chooser or a model, as a row (the evaluation's columns).
+
+    A scripted policy runs the thesis's protocol (:func:`~.trials.run_trial`);
+    a chooser or a model picks targets under the reassignment wrapper's
+    mechanics, at the same decision points. ``faults`` (in the syntax of
+    :meth:`~formation_env.world.config.Fault.from_spec`) and ``message_loss``
+    apply to both. A model must have been trained on ``trained_on`` (default:
+    ``scenario``).
+    """
+    kind = policy_kind(policy)
+    condition = f"{policy}/{big_loss}"
     if kind == "scripted":
         row = run_trial(
             Trial(
-                f"{trial.policy}/{trial.big_loss}",
-                trial.policy,
-                trial.scenario,
-                trial.course,
-                trial.seed,
-                big_loss=trial.big_loss,
-                noise=trial.noise,
-                max_cycles=trial.max_cycles,
-                focus=trial.focus,
+                condition,
+                policy,
+                scenario,
+                course,
+                seed,
+                big_loss=big_loss,
+                faults=faults,
+                message_loss=message_loss,
+                noise=noise,
+                max_cycles=max_cycles,
+                focus=focus,
             )
         )
         return {"kind": kind, **row}
     from formation_env.wrappers.reassignment import Reassignment, choose
 
     process = Reassignment(
-        trial.scenario,
-        trial.course,
-        big_loss=trial.big_loss,
-        noise=trial.noise,
-        max_cycles=trial.max_cycles,
+        scenario,
+        course,
+        big_loss=big_loss,
+        noise=noise,
+        max_cycles=max_cycles,
+        faults=tuple(Fault.from_spec(f) for f in faults),
+        channel=ChannelConfig(loss=message_loss),
     )
     learned: Any = None
     if kind == "model":
         from formation_env.learning import load_policy
 
-        _check_model(trial.policy, trial.scenario)
-        learned = load_policy(trial.policy)
-    rng = np.random.default_rng(trial.seed)
-    process.reset(trial.seed)
+        _check_model(policy, trained_on or str(scenario))
+        learned = load_policy(policy)
+    rng = np.random.default_rng(seed)
+    process.reset(seed)
     while not process.done:
         if learned is not None:
             slot = learned.choose(process.observation(), process.mask())
         else:
-            slot = choose(trial.policy, process, rng)
+            slot = choose(policy, process, rng)
         process.apply(slot)
         process.advance()
     metrics = process.metrics()
     row = {
         "kind": kind,
-        "condition": f"{trial.policy}/{trial.big_loss}",
-        "policy": trial.policy,
-        "scenario": str(trial.scenario),
-        "course": trial.course,
-        "seed": trial.seed,
-        "big_loss": trial.big_loss,
-        "noise": trial.noise,
-        "max_cycles": trial.max_cycles,
+        "condition": condition,
+        "policy": policy,
+        "scenario": scenario.name if isinstance(scenario, Scenario) else str(scenario),
+        "course": course,
+        "seed": seed,
+        "big_loss": big_loss,
+        "noise": noise,
+        "max_cycles": max_cycles,
         **{key: float(metrics.get(key, math.nan)) for key in METRIC_KEYS},
         "finished": bool(process.finished),
         "steps": int(process.steps),
     }
-    focus = [trial.focus] if trial.focus is not None else []
-    return row | robot_columns(process.per_robot(), focus)
+    return row | robot_columns(process.per_robot(), [focus] if focus is not None else [])
 
 
 def _check_focus(focus: str | None, scenario: str, course: str | None) -> None:
@@ -211,7 +264,7 @@ def compare(
     if not policies:
         raise ScenarioError("policies", "names no policy")
     for policy in policies:
-        if _kind(policy) == "model":
+        if policy_kind(policy) == "model":
             _check_model(policy, scenario)
     check_whole(trials, "trials")
     check_backend(workers, backend)
