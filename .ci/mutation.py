@@ -40,6 +40,7 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
         [
             "formation_env/graphs/labels.py",
             "formation_env/graphs/control.py",
+            "formation_env/graphs/control_types.py",
             "formation_env/graphs/leader.py",
             "formation_env/graphs/switching.py",
             "formation_env/graphs/multigraph.py",
