@@ -52,6 +52,7 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
             "formation_env/baselines/robot_protocol.py",
             "formation_env/baselines/protocol_team.py",
             "formation_env/baselines/protocol.py",
+            "formation_env/baselines/protocol_variants.py",
         ],
         [
             "tests/baselines/test_protocol.py",

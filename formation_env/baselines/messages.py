@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Literal, NamedTuple
 
+from formation_env.baselines.protocol_variants import VARIANTS
 from formation_env.errors import ScenarioError
 from formation_env.graphs.switching import inverse_complement
 
@@ -31,9 +32,6 @@ __all__ = [
     "SwitchEvent",
     "Wait",
 ]
-
-VARIANTS: tuple[str, ...] = ("static", "dynamic", "dynamic-diagnose", "dynamic-ack", "centralized")
-"""Protocol variants (see :mod:`formation_env.baselines.protocol`)."""
 
 
 class LostEdge(NamedTuple):

@@ -26,6 +26,7 @@ from formation_env.baselines.messages import (
     Wait,
 )
 from formation_env.baselines.protocol_team import Team
+from formation_env.baselines.protocol_variants import _ORDERED_VARIANTS, TIMEOUT_VARIANTS
 from formation_env.graphs.control import ControlGraph, evaluate_control_graph
 from formation_env.graphs.switching import (
     ImpossibleMonitoringTable,
@@ -42,9 +43,6 @@ __all__ = [
 ]  # Team: see protocol_team
 
 MOVING, WAITING = "moving", "waiting"
-TIMEOUT_VARIANTS = ("static", "dynamic", "dynamic-diagnose")
-"""Variants synchronised by timers (Algorithm 7), not by acknowledgements."""
-_ORDERED_VARIANTS = ("dynamic-ack", "centralized")
 
 
 @dataclass
