@@ -50,6 +50,7 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
     "protocol": (
         [
             "formation_env/baselines/robot_protocol.py",
+            "formation_env/baselines/robot_switch.py",
             "formation_env/baselines/protocol_team.py",
             "formation_env/baselines/protocol.py",
             "formation_env/baselines/protocol_variants.py",
