@@ -27,7 +27,13 @@ _MARKER = re.compile(r"<!-- generated: ([a-z-]+) -->")
 # Column k of an action in [-1, 1] is scaled by this limit of the robot's type
 # (formation_env.kernels.drive.split_commands).
 _ACTION = (
-    ("forward", "max_speed", "m/s", "forward (negative: backward) speed"),
+    (
+        "forward",
+        "max_speed",
+        "m/s",
+        "forward (negative: backward) speed; a robot whose type says `reverse: false`"
+        " stops instead of reversing",
+    ),
     ("turn", "max_turn_rate", "rad/s", "turn rate, positive to the left"),
     ("pan", "max_pan_rate", "rad/s", "pan rate of the active sensor"),
 )

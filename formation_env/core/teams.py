@@ -116,6 +116,7 @@ class TeamBatch:
         self.max_speed = np.array([dyn[i].max_speed for i in range(n)])
         self.max_turn = np.array([dyn[i].max_turn_rate for i in range(n)])
         self.max_pan_rate = np.array([dyn[i].max_pan_rate for i in range(n)])
+        self.can_reverse = np.array(options.can_reverse, dtype=np.bool_)
         self.visibility = marker_visibility(options.detection, self.names)
         self.markers = team_markers(options.scenario)
         self.segments = options.segments
@@ -186,6 +187,7 @@ class TeamBatch:
                 obstacles=opts.course.obstacles,
                 arena=self.arena,
                 dt=opts.dt,
+                reverse=self.can_reverse,
             )
             if self._built:
                 self.world.replace(t, world)

@@ -1,11 +1,14 @@
 """Checking ``formation_v0``'s actions: every agent acts, with three numbers in [-1, 1].
 
 An action is ``(forward speed, turn rate, pan rate)`` as fractions of the robot
-type's limits. Policies that sample from a Gaussian and squash or clip in
-float32 produce values a rounding error outside the box (``1 + 1e-7``); like
-Stable-Baselines3, which clips actions to the space, the env clips values
-within :data:`ACTION_TOLERANCE` of the box and rejects anything further out,
-and anything that is not a finite number, naming the agent and the index.
+type's limits, the same box for every agent: a robot whose type cannot reverse
+(``reverse: false``) stops instead of driving backwards.
+
+Policies that sample from a Gaussian and squash or clip in float32 produce
+values a rounding error outside the box (``1 + 1e-7``); like Stable-Baselines3,
+which clips actions to the space, the env clips values within
+:data:`ACTION_TOLERANCE` of the box and rejects anything further out, and
+anything that is not a finite number, naming the agent and the index.
 
 The leader's forward speed and turn rate are ignored unless the env was built
 with ``leader_agent=True`` (its path follower drives it), so they are not

@@ -15,16 +15,18 @@ it starts as the scenario's optimal graph and is read and changed through
 each follower's desired separation and bearing come from its current edge.
 
 Action (per agent): ``Box(-1, 1, (3,))``, scaled to the robot type's limits:
-forward speed, turn rate, pan rate of the active sensor. Every live agent
-acts at every step, except the leader, which may be left out (it then holds
-its pan): unless ``leader_agent=True`` its forward speed and turn rate come
-from its path follower and are neither used nor checked. Values up to 1e-6
-outside [-1, 1] (float32 rounding of a squashed or clipped Gaussian policy)
-are clipped to the box, as Stable-Baselines3 clips to the action space; a
-value further out, NaN or infinite, an action of another shape, a missing
-or an unknown agent raise :class:`~formation_env.errors.ScenarioError`
-naming the agent and the index (see :mod:`formation_env.envs.actions`). The
-AEC form checks each action at its own agent's ``step``.
+forward speed, turn rate, pan rate of the active sensor; a robot whose type
+cannot reverse (``reverse: false``) stops instead of driving backwards, and the
+space stays the same for it. Every live agent acts at every step, except the
+leader, which may be left out (it then holds its pan): unless
+``leader_agent=True`` its forward speed and turn rate come from its path
+follower and are neither used nor checked. Values up to 1e-6 outside [-1, 1]
+(float32 rounding of a squashed or clipped Gaussian policy) are clipped to the
+box, as Stable-Baselines3 clips to the action space; a value further out, NaN
+or infinite, an action of another shape, a missing or an unknown agent raise
+:class:`~formation_env.errors.ScenarioError` naming the agent and the index
+(see :mod:`formation_env.envs.actions`). The AEC form checks each action at its
+own agent's ``step``.
 
 Misuse: ``state()``, ``render()``, ``snapshot()``, ``step()`` and the channel
 and leader controls before ``reset()`` (or ``step()`` after the episode ended)
@@ -58,6 +60,9 @@ Version History:
       ``UnknownAgentError``; ``reset`` warns about (and ignores) option keys;
       robot names in frames no longer overlap (option ``render_labels``:
       ``all``, ``key`` or ``none``).
+    * v0, reverse: a robot whose scenario type says ``reverse: false`` cannot
+      drive backwards any more (a backward command stops it); episodes of
+      robots that can reverse are unchanged, bit for bit.
 """
 
 from __future__ import annotations

@@ -74,7 +74,8 @@ class EnvOptions:
         render_mode: ``None``, ``"human"`` or ``"rgb_array"``.
         max_cycles: Steps before truncation.
         dt: Seconds per step (one camera frame).
-        dynamics: Per robot id, its unicycle limits.
+        dynamics: Per robot id, its unicycle limits (whether it can reverse
+            comes from the scenario instead: :attr:`can_reverse`).
         detection: The detection model (default: falls off past 0.6 m, and
             marker visibility from :data:`MARKER_PALETTE`).
         faults: Scheduled faults.
@@ -124,6 +125,16 @@ class EnvOptions:
             if f.name not in ("scenario", "course")
         ]
         return f"EnvOptions({', '.join(shown)})"
+
+    @property
+    def can_reverse(self) -> tuple[bool, ...]:
+        """Per robot id, whether it can drive backwards: its robot type's ``reverse``.
+
+        A fact of the scenario, not of :attr:`dynamics`, so that no option can
+        contradict it; the world and the scripted controller both read it here.
+        """
+        types = self.scenario.robot_types
+        return tuple(types[r.type].reverse for r in self.scenario.robots)
 
     @property
     def segments(self) -> npt.NDArray[np.float64]:

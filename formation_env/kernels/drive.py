@@ -23,32 +23,43 @@ F = npt.NDArray[np.float64]
 
 
 @njit(cache=True, inline="always")
-def _window(command: float, current: float, step: float, top: float) -> float:
-    """``max(min(command, min(current + step, top)), max(current - step, -top))``."""
+def _window(command: float, current: float, step: float, top: float, bottom: float) -> float:
+    """``max(min(command, min(current + step, top)), max(current - step, bottom))``."""
     high = current + step
     if top < high:
         high = top
     low = current - step
-    if -top > low:
-        low = -top
+    if bottom > low:
+        low = bottom
     value = command if command < high else high
     return value if value > low else low
 
 
 @njit(cache=True)
 def limit(
-    forward: F, turn: F, speeds: F, turns: F, dv: F, dw: F, max_speed: F, max_turn: F
+    forward: F,
+    turn: F,
+    speeds: F,
+    turns: F,
+    dv: F,
+    dw: F,
+    max_speed: F,
+    min_speed: F,
+    max_turn: F,
 ) -> None:
     """Limit ``forward`` and ``turn`` (``(B, N)``) in place to each robot's window.
 
-    Clipped to ``[-max, max]`` and to at most ``dv`` (``dw``) from the current
-    speed (turn rate) ``speeds`` (``turns``).
+    The forward speed is clipped to ``[min_speed, max_speed]`` (m/s; ``min_speed``
+    is ``-max_speed`` for a robot that can reverse, 0 for one that cannot), the
+    turn rate to ``[-max_turn, max_turn]`` (rad/s), and both to at most ``dv``
+    (``dw``) from the current speed (turn rate) ``speeds`` (``turns``).
     """
     teams, n = forward.shape
     for b in range(teams):
         for i in range(n):
-            forward[b, i] = _window(forward[b, i], speeds[b, i], dv[i], max_speed[i])
-            turn[b, i] = _window(turn[b, i], turns[b, i], dw[i], max_turn[i])
+            forward[b, i] = _window(forward[b, i], speeds[b, i], dv[i], max_speed[i], min_speed[i])
+            top = max_turn[i]
+            turn[b, i] = _window(turn[b, i], turns[b, i], dw[i], top, -top)
 
 
 @njit(cache=True)

@@ -42,7 +42,7 @@ class BatchWorld:
 
     Args:
         worlds: One freshly built :class:`World` per team, all with the same
-            robots (radii, dynamics), ``dt`` and substeps. The batch takes
+            robots (radii, dynamics, which can reverse), ``dt`` and substeps. The batch takes
             them over: read their state here, not from them.
 
     Raises:
@@ -59,6 +59,7 @@ class BatchWorld:
                 or w.dt != first.dt
                 or w._substeps != first._substeps
                 or not np.array_equal(w._radii, first._radii)
+                or not np.array_equal(w._min_speed, first._min_speed)
             ):
                 raise ScenarioError("worlds", "every world must have the same robots, dt, substeps")
         self._worlds = list(worlds)
@@ -67,6 +68,7 @@ class BatchWorld:
         self._h = first._h
         self._substeps = first._substeps
         self._max_speed = first._max_speed
+        self._min_speed = first._min_speed
         self._max_turn = first._max_turn
         self._dv = first._dv
         self._dw = first._dw
@@ -132,8 +134,9 @@ class BatchWorld:
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickle the worlds and the state; the cffi wiring is rebuilt on load."""
-        keep = {"_worlds", "_n", "_dt", "_h", "_substeps", "_max_speed", "_max_turn", "_dv"}
-        state = {k: v for k, v in self.__dict__.items() if k in keep | {"_dw"}}
+        keep = {"_worlds", "_n", "_dt", "_h", "_substeps", "_max_speed", "_min_speed"}
+        keep |= {"_max_turn", "_dv", "_dw"}
+        state = {k: v for k, v in self.__dict__.items() if k in keep}
         state["_speeds"], state["_turns"] = self._speeds, self._turns
         return state
 
@@ -177,7 +180,8 @@ class BatchWorld:
         """
         f = np.array(forward, dtype=np.float64, order="C")
         w = np.array(turn, dtype=np.float64, order="C")
-        limit(f, w, self._speeds, self._turns, self._dv, self._dw, self._max_speed, self._max_turn)
+        limit(f, w, self._speeds, self._turns, self._dv, self._dw,
+              self._max_speed, self._min_speed, self._max_turn)  # fmt: skip
         self._speeds, self._turns = f, w
         spaces, set_data, set_num, get_data, get_num = self._addresses
         step_spaces(

@@ -62,7 +62,8 @@ class Dynamics:
     """Unicycle limits of one robot type (SI units).
 
     Attributes:
-        max_speed: Largest forward (and backward) speed, m/s.
+        max_speed: Largest forward (and backward) speed, m/s. A robot whose
+            scenario robot type says ``reverse: false`` has no backward speed.
         max_turn_rate: Largest turn rate, rad/s.
         max_acceleration: Largest change of forward speed, m/s^2.
         max_turn_acceleration: Largest change of turn rate, rad/s^2.

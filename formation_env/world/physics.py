@@ -15,6 +15,10 @@ sideways motion is cancelled again at the next substep (up to the joint's
 force, :data:`DRIVE_ACCELERATION` times the mass). The joint makes a velocity
 take effect one substep (``dt / substeps``) later.
 
+A robot that cannot reverse (its scenario robot type says ``reverse: false``)
+has 0 as its lowest speed: commanded backwards, it stops. A collision may still
+push it back; that is not driving.
+
 Everything is deterministic: the same inputs and the same command sequence
 give bit-identical floats (the space is built afresh and in a fixed order).
 Units are SI throughout (metres, radians, seconds).
@@ -73,6 +77,20 @@ def _array(name: str, value: Any, shape: tuple[int, ...]) -> FloatArray:
     return array
 
 
+def _flags(name: str, value: npt.ArrayLike | None, n: int) -> BoolArray:
+    """``value`` as ``(n,)`` booleans (``None``: all true).
+
+    Raises:
+        ScenarioError: It is not ``n`` booleans, naming ``name``.
+    """
+    if value is None:
+        return np.ones(n, dtype=np.bool_)
+    array = np.asarray(value)
+    if array.shape != (n,) or array.dtype != np.bool_:
+        raise ScenarioError(name, f"expected {n} booleans, got {value!r}")
+    return array.copy()
+
+
 def _convex(points: Sequence[tuple[float, float]]) -> bool:
     """Whether the polygon through ``points`` is convex (either orientation)."""
     signs = set()
@@ -114,6 +132,9 @@ class World:
         substeps: Physics substeps per step (>= 1). A robot may sink into
             what it runs into by up to its closing speed times ``dt / substeps``
             before the contact pushes it back out.
+        reverse: ``(N,)`` whether each robot can drive backwards (its robot
+            type's ``reverse``); ``None``: every robot can. The speed of one
+            that cannot is kept in ``[0, max_speed]``.
 
     Raises:
         ScenarioError: An argument is malformed (the field names the argument).
@@ -129,6 +150,8 @@ class World:
         arena: tuple[float, float, float, float] | None = None,
         dt: float = 0.1,
         substeps: int = 2,
+        *,
+        reverse: npt.ArrayLike | None = None,
     ) -> None:
         p = _array("positions", positions, (-1, 2))
         n = len(p)
@@ -144,6 +167,7 @@ class World:
             raise ScenarioError("dt", f"expected a finite number > 0, got {dt!r}")
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
             raise ScenarioError("substeps", f"expected a whole number >= 1, got {substeps!r}")
+        backwards = _flags("reverse", reverse, n)
         box = None
         if arena is not None:
             box = _array("arena", arena, (4,))
@@ -156,6 +180,7 @@ class World:
         self._h = self._dt / substeps
         self._radii = r
         self._max_speed = np.array([d.max_speed for d in dynamics])
+        self._min_speed = np.where(backwards, -self._max_speed, 0.0)
         self._max_turn = np.array([d.max_turn_rate for d in dynamics])
         self._dv = np.array([d.max_acceleration for d in dynamics]) * self._dt
         self._dw = np.array([d.max_turn_acceleration for d in dynamics]) * self._dt
@@ -312,11 +337,13 @@ class World:
         """Advance the world by ``dt`` seconds.
 
         Args:
-            forward: ``(N,)`` commanded forward speeds, m/s (negative: backwards).
+            forward: ``(N,)`` commanded forward speeds, m/s (negative: backwards;
+                a robot that cannot reverse stops instead).
             turn: ``(N,)`` commanded turn rates, rad/s (positive: counter-clockwise).
 
-        The commands are clipped to each robot's maximum speed and turn rate,
-        then moved at most ``max_acceleration * dt`` (``max_turn_acceleration *
+        The commands are clipped to each robot's speed window (``[-max_speed,
+        max_speed]``, or ``[0, max_speed]`` if it cannot reverse) and maximum
+        turn rate, then moved at most ``max_acceleration * dt`` (``max_turn_acceleration *
         dt``) away from the current speed (turn rate).
 
         Raises:
@@ -336,7 +363,7 @@ class World:
         f = np.array(forward, dtype=np.float64, order="C")[None]
         w = np.array(turn, dtype=np.float64, order="C")[None]
         limit(f, w, self._speeds[None], self._turns[None], self._dv, self._dw,
-              self._max_speed, self._max_turn)  # fmt: skip
+              self._max_speed, self._min_speed, self._max_turn)  # fmt: skip
         self._speeds, self._turns = f[0], w[0]
         space, h, batch = self._space, self._h, self._batch
         sv, sw = self._set_fields_index
