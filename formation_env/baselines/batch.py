@@ -241,8 +241,9 @@ class ScriptedTeams:
             PanWatch(core.max_pan_rate, options.dt, core.num_teams) if policy == DIAGNOSE else None
         )
         self.controller = BatchFormationController(
-            list(core.names), options.dt, options.dynamics, core.num_teams, **gains
-        )
+            list(core.names), options.dt, options.dynamics, core.num_teams,
+            reverse=options.can_reverse, **gains,
+        )  # fmt: skip
         b, n = core.num_teams, core.n
         g = self.controller.gains
         # The formation aids, per team; they write their feed rows into one array.

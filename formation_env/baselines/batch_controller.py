@@ -42,11 +42,16 @@ class BatchFormationController:
         dynamics: Per robot, its limits (the env's ``options.dynamics``).
         num_teams: ``B``, the number of teams (>= 1).
         gains: The gains (default :class:`~formation_env.baselines.gains.ControllerGains`).
+        reverse: Per robot, whether it can drive backwards (the env's
+            ``options.can_reverse``); ``None``: every robot can. One that
+            cannot is never commanded a backward speed, whatever
+            ``max_reverse`` says: where its law asks for one it stands and turns.
         **overrides: Fields of ``gains`` to replace, e.g. ``law="vtp"``.
 
     Raises:
         ScenarioError: A bad gain or an unknown field, named in the message.
-        ValueError: ``num_teams < 1`` or fewer ``dynamics`` than agents.
+        ValueError: ``num_teams < 1``, or fewer ``dynamics`` or ``reverse``
+            flags than agents.
 
     Attributes:
         gains: The gains in use.
@@ -76,6 +81,8 @@ class BatchFormationController:
         dynamics: Sequence[Dynamics],
         num_teams: int,
         gains: ControllerGains | None = None,
+        *,
+        reverse: Sequence[bool] | None = None,
         **overrides: Any,
     ) -> None:
         self.gains: ControllerGains = resolve_gains(gains, overrides)
@@ -87,15 +94,21 @@ class BatchFormationController:
             raise ValueError(f"num_teams must be >= 1, got {num_teams!r}")
         if len(dynamics) < n:
             raise ValueError(f"expected dynamics for {n} agents, got {len(dynamics)}")
+        backwards = [True] * n if reverse is None else list(reverse)
+        if len(backwards) < n:
+            raise ValueError(f"expected reverse flags for {n} agents, got {len(backwards)}")
         g = self.gains
         self._law = k.LAW_CODES[g.law]
         self._gains: Floats = np.array(
             [float(getattr(g, name)) for name in k.GAIN_FIELDS], dtype=np.float64
         )
         self._limits: Floats = np.array(
-            [[float(d.max_speed), float(d.max_turn_rate), float(d.max_pan_rate)] for d in dynamics],
+            [
+                [float(d.max_speed), float(d.max_turn_rate), float(d.max_pan_rate), float(r)]
+                for d, r in zip(dynamics[:n], backwards[:n], strict=True)
+            ],
             dtype=np.float64,
-        ).reshape(-1, 3)[:n]
+        ).reshape(-1, k.NUM_LIMITS)
         self._fields: Ints = np.array([layout.obs_index(f) for f in k.OBS_FIELDS], dtype=np.int64)
         self.observation_size = len(layout.OBSERVATION)
         params = [self.dt, g.alpha, g.beta, g.heading_speed, g.turn_smoothing, g.coast_time]
@@ -113,9 +126,12 @@ class BatchFormationController:
     def from_env(
         cls, env: Any, num_teams: int = 1, gains: ControllerGains | None = None, **overrides: Any
     ) -> BatchFormationController:
-        """The controller of ``num_teams`` teams like ``env``'s (its agents, dt and dynamics)."""
-        options = env.options
-        return cls(env.possible_agents, options.dt, options.dynamics, num_teams, gains, **overrides)
+        """The controller of ``num_teams`` teams like ``env``'s (agents, dt, dynamics, reverse)."""
+        o = env.options
+        return cls(
+            env.possible_agents, o.dt, o.dynamics, num_teams, gains,
+            reverse=o.can_reverse, **overrides,
+        )  # fmt: skip
 
     def reset(self, teams: Sequence[int] | None = None) -> None:
         """Forget estimates, odometry and edges of every team, or of the team indices ``teams``.

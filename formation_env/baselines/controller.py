@@ -63,6 +63,11 @@ matters more than position accuracy.
 ``v/w``, hence the path's curvature, is kept) until ``v_j`` lies within
 ``[-max_reverse, max_forward] * max_speed`` and ``|w_j|`` within
 ``max_turn * max_turn_rate``; the action is their ratio to the robot's limits.
+A robot whose type cannot reverse (``reverse: false``) has 0 as its reverse
+limit whatever ``max_reverse`` says: where a law asks it for a backward speed,
+``v_j`` is 0 and it keeps only the turn (clipped to ``max_turn``), so with its
+target or slot behind it stands and turns instead of backing up (the align
+law and the obstacle barrier clip ``v_j`` at 0 likewise).
 
 **Pan.** The centre of the field of view (``pan + (fov_min + fov_max) / 2``)
 is aimed at the target's bearing predicted for the next step:
@@ -108,8 +113,9 @@ class FormationController:
     """Scripted separation-bearing control of every follower of ``env`` (see module docstring).
 
     Args:
-        env: A ``formation_v0`` parallel env; only its agent names, ``options.dt``
-            and ``options.dynamics`` are read, never its true state.
+        env: A ``formation_v0`` parallel env; only its agent names, ``options.dt``,
+            ``options.dynamics`` and ``options.can_reverse`` are read, never
+            its true state.
         gains: The gains (default :class:`ControllerGains`).
         **overrides: Fields of ``gains`` to replace, e.g. ``law="vtp"``.
 

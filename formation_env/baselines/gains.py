@@ -49,7 +49,9 @@ class ControllerGains:
         offset: ``d``, distance of the controlled point ahead of the centre, m (> 0).
         pan_gain: Pan-rate gain, 1/s.
         max_forward: Largest forward speed, as a fraction of the robot's max speed.
-        max_reverse: Largest backward speed, as a fraction of the robot's max speed.
+        max_reverse: Largest backward speed, as a fraction of the robot's max
+            speed; 0 for a robot whose type says ``reverse: false``, whatever
+            this says.
         max_turn: Largest turn rate, as a fraction of the robot's max turn rate.
         alpha: Position gain of the alpha-beta filter, in (0, 1].
         beta: Velocity gain of the alpha-beta filter, in (0, 2).

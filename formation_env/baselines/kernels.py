@@ -26,7 +26,10 @@ float64 state (columns :data:`X` ... :data:`LOST_TIME`, see
 (bool) and ``updates[b, n]`` (int64); the tracker's parameters form a
 ``(NUM_PARAMS,)`` vector (:data:`DT` ...), the controller's gains a
 ``(NUM_GAINS,)`` vector in the order of :data:`GAIN_FIELDS`, and the robot's
-limits a row ``(max_speed m/s, max_turn_rate rad/s, max_pan_rate rad/s)``.
+limits a row ``(max_speed m/s, max_turn_rate rad/s, max_pan_rate rad/s,
+reverse)``, ``reverse`` 1.0 for a robot that can drive backwards and 0.0 for
+one that cannot (its lowest forward command is then 0, whatever
+``max_reverse`` says).
 A flagged *feed* row (:data:`F_ON` ...) replaces the laws' course (heading rad,
 turn rate rad/s, speed and lateral speed m/s), tilts the off-axle point's goal
 (rad), and turns a robot without an estimate to the course heading in place:
@@ -46,9 +49,9 @@ import numpy.typing as npt
 from formation_env.kernels.scalar import hypot as _cpython_hypot
 
 __all__ = [
-    "GAIN_FIELDS", "LAW_CODES", "NUM_COLUMNS", "NUM_PARAMS", "OBS_FIELDS", "act_all", "finite",
-    "hypot", "hypot_py", "jit", "track_restart", "track_step", "track_update", "view_heading",
-    "wrap",
+    "GAIN_FIELDS", "LAW_CODES", "NUM_COLUMNS", "NUM_LIMITS", "NUM_PARAMS", "OBS_FIELDS", "act_all",
+    "finite", "hypot", "hypot_py", "jit", "track_restart", "track_step", "track_update",
+    "view_heading", "wrap",
 ]  # fmt: skip
 
 _N0 = 2
@@ -91,8 +94,10 @@ _ALIGN, _L_PSI = 0, 1
 # A robot's feed row: flag, course heading, turn rate, speed, lateral speed.
 F_ON, F_HEADING, F_RATE, F_SPEED, F_LATERAL, F_TILT = range(6)
 NUM_FEED = 6
-# A robot's limits: max speed (m/s), max turn rate (rad/s), max pan rate (rad/s).
-V_MAX, W_MAX, PAN_RATE = range(3)
+# A robot's limits: max speed (m/s), max turn rate (rad/s), max pan rate (rad/s),
+# whether it can reverse (1.0 or 0.0).
+V_MAX, W_MAX, PAN_RATE, REVERSE = range(4)
+NUM_LIMITS = 4
 
 Floats = npt.NDArray[np.float64]
 Flags = npt.NDArray[np.bool_]
@@ -275,7 +280,8 @@ def act_all(
         fields: Indices of :data:`OBS_FIELDS` in an observation.
         law: :data:`LAW_CODES` of the law.
         g: Gain vector (:data:`GAIN_FIELDS`).
-        limits: ``(N, 3)`` per robot max speed (m/s), turn rate and pan rate (rad/s).
+        limits: ``(N, NUM_LIMITS)`` per robot max speed (m/s), turn rate and
+            pan rate (rad/s), and whether it can reverse (1.0 or 0.0).
         p: Tracker parameters.
         s: ``(B, N, NUM_COLUMNS)`` tracker state.
         track: ``(B, N)`` whether there is a target estimate.
@@ -340,6 +346,13 @@ def _clip(x: np.float32) -> np.float32:
 
 
 @jit
+def _lowest(g: Floats, lim: Floats) -> float:
+    """The lowest forward speed (m/s) a robot is commanded: 0 if it cannot reverse."""
+    lowest: float = -g[G_MAX_REVERSE] * lim[V_MAX] if lim[REVERSE] > 0.5 else 0.0
+    return lowest
+
+
+@jit
 def _window(o: Floats, fields: Indices, margin: float) -> tuple[float, float]:
     """Bearings from the heading (rad) the sensor can see, ``margin`` inside the edges."""
     low = finite(o[fields[O_PAN_MIN]]) + finite(o[fields[O_FOV_MIN]]) + margin
@@ -362,7 +375,7 @@ def _drive(
     th_j = t[THETA]
     if law == _ALIGN:
         v, w = _align(o, fields, g, p, s, track, b, n, s_d, b_d, course)
-        v = min(max(v, -g[G_MAX_REVERSE] * v_max), g[G_MAX_FORWARD] * v_max)
+        v = min(max(v, _lowest(g, lim)), g[G_MAX_FORWARD] * v_max)
         w = min(max(w, -g[G_MAX_TURN] * w_max), g[G_MAX_TURN] * w_max)
         return v / v_max, w / w_max
     gx = -s_d * math.cos(b_d) + d  # goal of the off-axle point, target frame
@@ -397,7 +410,9 @@ def _drive(
     moved, kept = view_heading(p, s, track, b, n, th_j + w * p[DT], low, high)
     if moved:
         w = w_i + g[G_HEADING] * wrap(kept - th_j)
-    low, high = -g[G_MAX_REVERSE] * v_max, g[G_MAX_FORWARD] * v_max
+    low, high = _lowest(g, lim), g[G_MAX_FORWARD] * v_max
+    if v < 0.0 and not lim[REVERSE] > 0.5:  # it cannot reverse: it stands and turns
+        v = 0.0
     scale = 1.0
     if v > high > 0.0:
         scale = high / v
@@ -454,7 +469,7 @@ def _avoid(
             cut = True
     if not cut:
         return forward, turn
-    v = min(max(ux, -g[G_MAX_REVERSE] * v_max), g[G_MAX_FORWARD] * v_max)
+    v = min(max(ux, _lowest(g, lim)), g[G_MAX_FORWARD] * v_max)
     w = min(max(uy / d, -g[G_MAX_TURN] * w_max), g[G_MAX_TURN] * w_max)
     return v / v_max, w / w_max
 

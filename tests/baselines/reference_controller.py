@@ -230,6 +230,7 @@ class ReferenceController:
         self._max_speed = {a: float(dynamics[i].max_speed) for i, a in enumerate(self.agents)}
         self._max_turn = {a: float(dynamics[i].max_turn_rate) for i, a in enumerate(self.agents)}
         self._max_pan = {a: float(dynamics[i].max_pan_rate) for i, a in enumerate(self.agents)}
+        self._reverse = dict(zip(self.agents, env.options.can_reverse, strict=True))
         self.reset()
 
     def reset(self) -> None:
@@ -304,7 +305,8 @@ class ReferenceController:
         v_i, w_i = t.course_speed, t.course_rate
         if g.law == "align":
             v, w = self._align(t, o, s_d, b_d)
-            v = min(max(v, -g.max_reverse * v_max), g.max_forward * v_max)
+            low = -g.max_reverse * v_max if self._reverse[agent] else 0.0
+            v = min(max(v, low), g.max_forward * v_max)
             w = min(max(w, -g.max_turn * w_max), g.max_turn * w_max)
             return v / v_max, w / w_max
         gx = -s_d * math.cos(b_d) + d  # goal of the off-axle point, target frame
@@ -331,6 +333,10 @@ class ReferenceController:
         if kept is not None:
             w = w_i + g.heading_gain * wrap(kept - th_j)
         low, high = -g.max_reverse * v_max, g.max_forward * v_max
+        if not self._reverse[agent]:  # it cannot reverse: it stands and turns
+            low = 0.0
+            if v < 0.0:
+                v = 0.0
         scale = 1.0
         if v > high > 0.0:
             scale = high / v

@@ -15,7 +15,8 @@ from formation_env.baselines.run import run_scripted
 from formation_env.envs import layout
 
 FIELDS = np.array([layout.obs_index(f) for f in k.OBS_FIELDS], dtype=np.int64)
-LIMITS = np.array([0.3, 1.5, 2.0])  # max speed m/s, turn rate and pan rate rad/s
+# max speed m/s, turn rate and pan rate rad/s, whether it can reverse (1.0: yes)
+LIMITS = np.array([0.3, 1.5, 2.0, 1.0])
 GAP, BEARING = layout.obs_index("obstacle_gap"), layout.obs_index("obstacle_bearing")
 ROBOT_GAP, ROBOT_BEARING = layout.obs_index("robot_gap"), layout.obs_index("robot_bearing")
 
@@ -31,8 +32,8 @@ def _row(gap: float, bearing: float, robot_gap: float = 0.3, robot_bearing: floa
     return o
 
 
-def _avoid(o, forward, turn, **gains) -> tuple[float, float]:
-    return k._avoid(o, FIELDS, _gains(**gains), LIMITS, forward, turn)
+def _avoid(o, forward, turn, limits=LIMITS, **gains) -> tuple[float, float]:
+    return k._avoid(o, FIELDS, _gains(**gains), limits, forward, turn)
 
 
 DEFAULT = ControllerGains()
@@ -82,6 +83,13 @@ def test_within_the_margin_it_backs_away_unless_abeam():
     assert v < 0.0  # pushed back from the obstacle ahead
     v, _ = _avoid(_row(0.0, math.pi / 2 - 0.05), 0.5, 0.0)
     assert v == pytest.approx(0.0, abs=1e-12)  # abeam: stops closing in, does not back away
+
+
+def test_within_the_margin_a_robot_that_cannot_reverse_stops_instead():
+    forward_only = np.array([0.3, 1.5, 2.0, 0.0])
+    for forward in (0.0, 0.5, 1.0):
+        v, _ = _avoid(_row(0.0, 0.2), forward, 0.0, limits=forward_only)
+        assert v == 0.0
 
 
 def test_robots_only_with_avoid_robots_and_never_backing_away():

@@ -210,13 +210,21 @@ _GAIN_CHOICES = st.fixed_dictionaries(
 )
 
 
+@pytest.fixture(scope="module")
+def forward_env(forward_diamond):
+    """``_ENV`` with followers that cannot reverse."""
+    return formation_env.parallel_env(forward_diamond, course="straight-6m")
+
+
+@pytest.mark.parametrize("reverse", [True, False])
 @pytest.mark.parametrize("law", ["align", "l-psi", "vtp"])
 @settings(max_examples=100, deadline=None)
 @given(data=st.data())
-def test_generated_sequences_equal_reference(law, data):
+def test_generated_sequences_equal_reference(law, reverse, forward_env, data):
+    env = _ENV if reverse else forward_env
     gains = data.draw(_GAIN_CHOICES)
-    controller = FormationController(_ENV, law=law, **gains)
-    reference = ReferenceController(_ENV, law=law, **gains)
+    controller = FormationController(env, law=law, **gains)
+    reference = ReferenceController(env, law=law, **gains)
     for obs, halted in data.draw(sequences(_ENV.possible_agents)):
         actions, expected = controller.act(obs, halted), reference.act(obs, halted)
         assert list(actions) == list(expected)
