@@ -113,10 +113,10 @@ class TeamBatch:
         self.n = n = len(self.names)
         dyn = options.dynamics
         self.radii: FloatArray = self.graphs.radii
+        self.can_reverse = np.array(options.can_reverse, dtype=np.bool_)
         self.max_speed = np.array([dyn[i].max_speed for i in range(n)])
         self.max_turn = np.array([dyn[i].max_turn_rate for i in range(n)])
         self.max_pan_rate = np.array([dyn[i].max_pan_rate for i in range(n)])
-        self.can_reverse = np.array(options.can_reverse, dtype=np.bool_)
         self.visibility = marker_visibility(options.detection, self.names)
         self.markers = team_markers(options.scenario)
         self.segments = options.segments
