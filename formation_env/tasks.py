@@ -50,7 +50,7 @@ class Task:
         course: Course name.
         noise: Detection-noise model name (:data:`~formation_env.world.noise.NOISE_MODELS`).
         faults: Scheduled faults, in the syntax of
-            :meth:`~formation_env.world.config.Fault.from_spec`.
+            :meth:`~formation_env.world.fault_config.Fault.from_spec`.
         message_loss: Probability that one receiver misses one message.
         big_loss: Consecutive lost frames that declare a target lost.
         markers: ``(robot, colour)`` markers put on the preset's robots.

@@ -10,8 +10,8 @@ random fault would need a colour). A fault names one
 sensor of its robot or, without a sensor, strikes all of them (``mute``
 concerns the robot's radio and takes no sensor).
 
-Scheduled faults (:class:`~formation_env.world.config.Fault`) switch on and
-off at their times; random ones (:class:`~formation_env.world.config.RandomFaults`)
+Scheduled faults (:class:`~formation_env.world.fault_config.Fault`) switch on and
+off at their times; random ones (:class:`~formation_env.world.fault_config.RandomFaults`)
 strike each robot's *active* sensor with probability ``1 - exp(-rate * dt)``
 per step and kind. Random ``blind`` faults last ``blind_duration`` seconds,
 every other random fault is permanent. Each step draws exactly
@@ -20,7 +20,7 @@ otherwise), so the random stream does not depend on the state.
 
 Example:
     >>> import numpy as np
-    >>> from formation_env.world.config import Fault
+    >>> from formation_env.world.fault_config import Fault
     >>> state = FaultState(
     ...     ["a", "b"], [["head"], ["head"]], [Fault("blind", "b", start=1.0, duration=2.0)],
     ...     None, np.random.default_rng(0), 0.1,
@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_env.errors import ScenarioError
-from formation_env.world.config import FAULT_KINDS, Fault, RandomFaults
+from formation_env.world.fault_config import FAULT_KINDS, Fault, RandomFaults
 
 __all__ = ["FaultState"]
 
