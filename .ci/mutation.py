@@ -64,7 +64,11 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
         ],
     ),
     "world": (
-        ["formation_env/world/sensing.py", "formation_env/world/sight.py"],
+        [
+            "formation_env/world/sensing.py",
+            "formation_env/world/pan_motion.py",
+            "formation_env/world/sight.py",
+        ],
         ["tests/world", "tests/kernels/test_sensing_kernel.py"],
     ),
     "evaluation": (

@@ -9,7 +9,9 @@ current pan, not hidden by a third robot's body or an obstacle, and the sensor
 works; a visible target is *detected* with the probability of
 :class:`~formation_env.world.config.DetectionModel` (blob detection fades with
 distance, Section 5.2), and a detection measures distance and bearing with
-noise. Everything is in SI units; angles are radians.
+noise. Everything is in SI units; angles are radians. How the sensor heads
+move (:func:`clip_pan`) is :mod:`formation_env.world.pan_motion`'s; this
+module re-exports it.
 
 Example:
     >>> import numpy as np
@@ -29,7 +31,6 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -37,14 +38,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_env.errors import ScenarioError
-from formation_env.kernels.drive import move_pans
 from formation_env.kernels.sensing import sense_all
 from formation_env.world.angles import wrap_angle
 from formation_env.world.config import DetectionModel
-from formation_env.world.sensor_geometry import PanLimits, SensorGeometry, SensorLimits
+from formation_env.world.pan_motion import clip_pan
+from formation_env.world.sensor_geometry import SensorGeometry, SensorLimits
 from formation_env.world.sight import (
     _check_segments,
     _check_targets,
+    _floats,
     _vector,
     line_of_sight,
 )
@@ -338,78 +340,3 @@ def _per_robot(array: FloatArray, b: int, n: int) -> FloatArray:
     """``array`` (``(N,)`` or ``(B, N)``) as a C-contiguous ``(B, N)`` float64 array."""
     result: FloatArray = np.ascontiguousarray(np.broadcast_to(array, (b, n)), dtype=np.float64)
     return result
-
-
-def _floats(array: object) -> FloatArray:
-    """``array`` as a C-contiguous float64 array (the kernels' argument type)."""
-    result: FloatArray = np.ascontiguousarray(array, dtype=np.float64)
-    return result
-
-
-def clip_pan(
-    pans: FloatArray,
-    rate_cmd: FloatArray,
-    dt: float,
-    geometry: PanLimits,
-    max_rate: FloatArray,
-    stuck: FloatArray | None = None,
-) -> FloatArray:
-    """Move each sensor head by a pan-rate command for one step, within its limits.
-
-    The rate is clipped to ``[-max_rate, max_rate]``, integrated over ``dt``,
-    and the new pan clipped to ``[pan_min, pan_max]`` (a pan outside the
-    limits, e.g. after switching sensors, snaps to the nearest limit).
-
-    This is the one place where pans move: the env and the batched core both
-    call it, with ``(N,)`` arrays for one team or ``(B, N)`` for a batch.
-
-    Args:
-        pans: Current pans from the heading, the shape of ``geometry.pan_min``, rad.
-        rate_cmd: Commanded pan rates, the same shape, rad/s.
-        dt: Step length, s.
-        geometry: Limits of the active sensors (:class:`SensorGeometry`, or
-            the batch's ``(B, N)`` limits).
-        max_rate: Largest pan rate of each robot's head, shape (N,), rad/s.
-        stuck: Optional pan each head is stuck at (NaN: free), the shape of
-            ``pans``, rad, as :meth:`~formation_env.world.faults.FaultState.stuck_pan`
-            gives; a stuck head stays there, within its limits (a fault's
-            angle beyond them holds the head at the nearest limit).
-
-    Raises:
-        ScenarioError: ``dt`` is not a positive finite number, or an array
-            has the wrong shape.
-
-    Example:
-        >>> g = SensorGeometry.uniform(2, pan=(-1.0, 1.0), fov=(-0.5, 0.5), range_=(0.0, 2.0))
-        >>> clip_pan(np.array([0.0, 0.9]), np.array([5.0, 5.0]), 0.1, g, np.full(2, 2.0))
-        array([0.2, 1. ])
-    """
-    if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
-        raise ScenarioError("dt", f"expected a positive finite step in seconds, got {dt!r}")
-    shape = np.shape(geometry.pan_min)
-    pan = _shaped(pans, shape, "pans")
-    limit = _shaped(max_rate, shape[-1:], "max_rate")
-    rate = _shaped(rate_cmd, shape, "rate_cmd")
-    held = np.zeros((0, 0)) if stuck is None else _shaped(stuck, shape, "stuck")
-    rows = (1, shape[0]) if len(shape) == 1 else shape
-    out = np.empty(rows)
-    move_pans(
-        _floats(pan.reshape(rows)),
-        _floats(rate.reshape(rows)),
-        _floats(limit),
-        float(dt),
-        _floats(np.reshape(geometry.pan_min, rows)),
-        _floats(np.reshape(geometry.pan_max, rows)),
-        _floats(held.reshape(rows) if held.size else held),
-        out,
-    )
-    result: FloatArray = out.reshape(shape)
-    return result
-
-
-def _shaped(value: object, shape: tuple[int, ...], name: str) -> FloatArray:
-    """Return ``value`` as a float array of ``shape``, or raise naming ``name``."""
-    array: FloatArray = np.asarray(value, dtype=np.float64)
-    if array.shape != shape:
-        raise ScenarioError(name, f"expected an array of shape {shape}, got shape {array.shape}")
-    return array

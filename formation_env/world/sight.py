@@ -27,6 +27,12 @@ def _vector(value: object, n: int, name: str) -> FloatArray:
     return array
 
 
+def _floats(array: object) -> FloatArray:
+    """``array`` as a C-contiguous float64 array (the kernels' argument type)."""
+    result: FloatArray = np.ascontiguousarray(array, dtype=np.float64)
+    return result
+
+
 def _check_targets(targets: object, n: int) -> IntArray:
     array = np.asarray(targets)
     if array.shape != (n,) or array.dtype.kind not in "iu":
