@@ -37,7 +37,7 @@ import numpy.typing as npt
 from formation_env.errors import ScenarioError
 from formation_env.kernels.events import fill_proximity, record_events
 from formation_env.world.config import Obstacle
-from formation_env.world.physics import WALL_THICKNESS
+from formation_env.world.pymunk_space import WALL_THICKNESS
 
 __all__ = ["CONTACT_TOLERANCE", "ObstacleShapes", "proximity", "touching"]
 
@@ -47,7 +47,7 @@ BoolArray = npt.NDArray[np.bool_]
 CONTACT_TOLERANCE = 1e-3
 """Gap in metres up to which two shapes count as touching.
 
-The physics' own :data:`~formation_env.world.physics.COLLISION_SLOP`: Chipmunk
+The physics' own :data:`~formation_env.world.pymunk_space.COLLISION_SLOP`: Chipmunk
 lets shapes in contact overlap by up to this much and pushes them apart beyond
 it, so shapes resting against each other stay within a millimetre of contact
 distance on either side, and a tolerance of a millimetre keeps them touching
@@ -97,7 +97,7 @@ class ObstacleShapes:
         ]
         if arena is not None:
             x0, y0, x1, y1 = arena
-            t = WALL_THICKNESS / 2.0  # the corners of World._walls, in its arithmetic
+            t = WALL_THICKNESS / 2.0  # the corners of pymunk_space._walls, in its arithmetic
             a, b, c, d = (x0 - t, y0 - t), (x1 + t, y0 - t), (x1 + t, y1 + t), (x0 - t, y1 + t)
             parts += [([(u, v)], t, False) for u, v in ((a, b), (b, c), (c, d), (d, a))]
         edges = np.array(

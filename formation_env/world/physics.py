@@ -1,7 +1,9 @@
 """Rigid-body physics of the robots: unicycles with circular bodies in a pymunk space.
 
 A :class:`World` holds one fresh :class:`pymunk.Space` (no gravity) with a
-dynamic disc per robot and static shapes for obstacles and the arena walls.
+dynamic disc per robot and static shapes for obstacles and the arena walls,
+built by :func:`formation_env.world.pymunk_space.build_space` (whose constants
+this module re-exports).
 Each :meth:`World.step` clips the commanded forward speed and turn rate to the
 robot's limits, rate-limits them by its accelerations, and drives the bodies
 as unicycles. Before every physics substep each robot's angular velocity is
@@ -32,30 +34,23 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import pymunk
 import pymunk.batch as batch_io  # pymunk >= 7.4 (the pin in pyproject.toml)
 
 from formation_env.errors import ScenarioError
 from formation_env.kernels.drive import drive_rows, limit
 from formation_env.world.angles import wrap_angle
 from formation_env.world.config import Dynamics, Obstacle
+from formation_env.world.pymunk_space import (
+    COLLISION_SLOP,
+    DRIVE_ACCELERATION,
+    WALL_THICKNESS,
+    build_space,
+)
 
 __all__ = ["COLLISION_SLOP", "DRIVE_ACCELERATION", "WALL_THICKNESS", "World"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
-
-COLLISION_SLOP = 1e-3
-"""Overlap in metres that pymunk tolerates between shapes (its default, 0.1, is for pixels)."""
-
-DRIVE_ACCELERATION = 20.0
-"""Largest acceleration in m/s^2 with which a robot's drive holds it to its heading and speed."""
-
-WALL_THICKNESS = 0.1
-"""Thickness in metres of the arena walls; their inner faces lie on the arena bounds."""
-
-_ROBOT = 1
-_STATIC = 2
 
 
 def _array(name: str, value: Any, shape: tuple[int, ...]) -> FloatArray:
@@ -89,31 +84,6 @@ def _flags(name: str, value: npt.ArrayLike | None, n: int) -> BoolArray:
     if array.shape != (n,) or array.dtype != np.bool_:
         raise ScenarioError(name, f"expected {n} booleans, got {value!r}")
     return array.copy()
-
-
-def _convex(points: Sequence[tuple[float, float]]) -> bool:
-    """Whether the polygon through ``points`` is convex (either orientation)."""
-    signs = set()
-    n = len(points)
-    for k in range(n):
-        (ax, ay), (bx, by), (cx, cy) = points[k], points[(k + 1) % n], points[(k + 2) % n]
-        cross = (bx - ax) * (cy - by) - (by - ay) * (cx - bx)
-        if cross != 0.0:
-            signs.add(cross > 0.0)
-    return len(signs) <= 1
-
-
-def _static_shapes(body: Any, obstacle: Obstacle) -> list[Any]:
-    """Pymunk shapes of one obstacle attached to the static ``body``."""
-    v = obstacle.vertices
-    if len(v) == 2:
-        return [pymunk.Segment(body, v[0], v[1], obstacle.thickness / 2.0)]
-    if _convex(v):
-        return [pymunk.Poly(body, v)]
-    import pymunk.autogeometry as autogeometry
-
-    parts = autogeometry.convex_decomposition([*v, v[0]], 1e-9)
-    return [pymunk.Poly(body, [(float(x), float(y)) for x, y in part]) for part in parts]
 
 
 class World:
@@ -187,70 +157,13 @@ class World:
         self._speeds = np.zeros(n)
         self._turns = np.zeros(n)
         self._steps = 0
-        self._build(p, h, r, dynamics, obstacles, box)
+        space, self._bodies, self._drives, self._robot_of = build_space(
+            p, h, r, dynamics, obstacles, box
+        )
+        self._space: Any = space
         self._setup_batch()
         self._headings: FloatArray | None = None
         self._read()
-
-    def _build(
-        self,
-        p: FloatArray,
-        h: FloatArray,
-        r: FloatArray,
-        dynamics: Sequence[Dynamics],
-        obstacles: Sequence[Obstacle],
-        box: FloatArray | None,
-    ) -> None:
-        """Build the space: robots, then their drives, then the static shapes."""
-        space = pymunk.Space()
-        space.gravity = (0.0, 0.0)
-        space.collision_slop = COLLISION_SLOP
-        self._space: Any = space
-        self._bodies: list[Any] = []
-        self._drives: list[Any] = []
-        self._robot_of: dict[Any, int] = {}
-        for i in range(self._n):
-            mass = dynamics[i].mass
-            body = pymunk.Body(mass, pymunk.moment_for_circle(mass, 0.0, float(r[i])))
-            body.position = (float(p[i, 0]), float(p[i, 1]))
-            body.angle = float(h[i])
-            shape = pymunk.Circle(body, float(r[i]))
-            shape.friction = 0.0
-            shape.elasticity = 0.0
-            shape.collision_type = _ROBOT
-            space.add(body, shape)
-            self._bodies.append(body)
-            self._robot_of[shape] = i
-        for i, body in enumerate(self._bodies):
-            drive = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-            drive.position = body.position
-            joint = pymunk.PivotJoint(drive, body, (0.0, 0.0), (0.0, 0.0))
-            joint.max_bias = 0.0  # match velocities only, never pull back to the drive
-            joint.max_force = dynamics[i].mass * DRIVE_ACCELERATION
-            space.add(drive, joint)
-            self._drives.append(drive)
-        # pymunk creates the static body on first access; it then takes part in
-        # body iteration (and batch records), so create it now, always.
-        static = space.static_body
-        statics: list[Any] = []
-        for obstacle in obstacles:
-            statics.extend(_static_shapes(static, obstacle))
-        if box is not None:
-            statics.extend(self._walls(static, *(float(b) for b in box)))
-        for shape in statics:
-            shape.friction = 0.0
-            shape.elasticity = 0.0
-            shape.collision_type = _STATIC
-        space.add(*statics)
-        # No collision handlers: a space with callbacks cannot be pickled. Contacts
-        # are read from the bodies' arbiters when asked for.
-
-    @staticmethod
-    def _walls(body: Any, x0: float, y0: float, x1: float, y1: float) -> list[Any]:
-        """Four wall segments whose inner faces lie on the rectangle's sides."""
-        t = WALL_THICKNESS / 2.0
-        a, b, c, d = (x0 - t, y0 - t), (x1 + t, y0 - t), (x1 + t, y1 + t), (x0 - t, y1 + t)
-        return [pymunk.Segment(body, u, v, t) for u, v in ((a, b), (b, c), (c, d), (d, a))]
 
     def _setup_batch(self) -> None:
         """Prepare buffers for pymunk's batch API (bodies come in the order they were added)."""
