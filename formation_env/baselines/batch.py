@@ -32,12 +32,8 @@ from formation_env.baselines.batch_kernels import (
     scan_protocols,
 )
 from formation_env.baselines.diagnosis import DIAGNOSE, PanWatch
-from formation_env.baselines.episode import (
-    EpisodeRecorder,
-    EpisodeResult,
-    _LeaderSums,
-    _Sums,
-)
+from formation_env.baselines.episode import EpisodeRecorder, EpisodeResult
+from formation_env.baselines.episode_metrics import _LeaderSums, _Sums
 from formation_env.baselines.policy import split_params
 from formation_env.baselines.protocol import SwitchingProtocol
 from formation_env.baselines.protocol_team import ReassignMemo

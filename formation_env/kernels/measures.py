@@ -1,7 +1,7 @@
 """Each robot measured against the leader, for every team of a batch in one loop.
 
 :func:`add_leader_measures` adds one step to the running sums that
-:class:`formation_env.baselines.episode.EpisodeRecorder` keeps per robot
+:class:`formation_env.baselines.episode_metrics.EpisodeRecorder` keeps per robot
 (Section 5.2 measured Shayke against the leader, whoever it followed), with
 the same floating-point operations as its Python code, so a batched
 evaluation scores a team exactly as a single episode does. Units: m, rad.
