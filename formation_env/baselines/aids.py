@@ -97,6 +97,7 @@ import numpy as np
 import numpy.typing as npt
 
 from formation_env.baselines import kernels as k
+from formation_env.baselines import tracker_kernels as tk
 from formation_env.baselines.batch_controller import BatchFormationController
 from formation_env.baselines.gains import SWITCHES, ControllerGains
 from formation_env.envs import layout
@@ -275,7 +276,7 @@ class FormationAids:
             if g.turn_aware and self.bank.has_track[self.team, i]:
                 r = self.bank.state[self.team, i]
                 c, s = math.cos(w * self.dt), math.sin(w * self.dt)
-                r[k.UX], r[k.UY] = c * r[k.UX] - s * r[k.UY], s * r[k.UX] + c * r[k.UY]
+                r[tk.UX], r[tk.UY] = c * r[tk.UX] - s * r[tk.UY], s * r[tk.UX] + c * r[tk.UY]
             if g.dead_reckoning and row[_DETECTED] < 0.5:
                 self._reckon(i, sender, lead[i], age[i], dx, dy)
         return feed
@@ -285,14 +286,14 @@ class FormationAids:
         t, g, f = self.team, self.gains, self.feed[0, i]
         hold = g.coast_time - 2.0 * self.dt
         r = self.bank.state[t, i]
-        if self.bank.has_track[t, i] and not r[k.LOST_TIME] > hold:
+        if self.bank.has_track[t, i] and not r[tk.LOST_TIME] > hold:
             return
-        r[k.PX], r[k.PY], r[k.UX], r[k.UY] = self.predicted(i, leader, lead, age, dx, dy)
-        r[k.LOST_TIME] = hold
+        r[tk.PX], r[tk.PY], r[tk.UX], r[tk.UY] = self.predicted(i, leader, lead, age, dx, dy)
+        r[tk.LOST_TIME] = hold
         if not self.bank.has_track[t, i]:  # a new edge: start the track here
-            r[k.HEADING] = r[k.COURSE] = f[k.F_HEADING]
-            r[k.COURSE_SPEED] = f[k.F_SPEED]
-            r[k.COURSE_RATE] = f[k.F_RATE]
+            r[tk.HEADING] = r[tk.COURSE] = f[k.F_HEADING]
+            r[tk.COURSE_SPEED] = f[k.F_SPEED]
+            r[tk.COURSE_RATE] = f[k.F_RATE]
             self.bank.has_track[t, i] = True
 
     def predicted(
@@ -332,9 +333,9 @@ class FormationAids:
         for name, row in observations.items():
             i = self._index[name]
             if row[_IS_LEADER] > 0.5:
-                h, v, w = float(state[i, k.THETA]), float(row[_SPEED]), float(row[_TURN_RATE])
+                h, v, w = float(state[i, tk.THETA]), float(row[_SPEED]), float(row[_TURN_RATE])
                 if uses_feed(g):
-                    x, y = float(state[i, k.X]), float(state[i, k.Y])
+                    x, y = float(state[i, tk.X]), float(state[i, tk.Y])
                     env.broadcast(name, LeaderState(h, v, w, x, y))
                 if g.formation_feedback:
                     self._slow(env, i)
@@ -348,12 +349,12 @@ class FormationAids:
         if not self.bank.has_track[self.team, i]:
             return 0.0
         r = self.bank.state[self.team, i]
-        theta = float(self.feed[0, i, k.F_HEADING] if self.feed[0, i, 0] > 0.5 else r[k.COURSE])
+        theta = float(self.feed[0, i, k.F_HEADING] if self.feed[0, i, 0] > 0.5 else r[tk.COURSE])
         s_d, b_d = float(row[_SD]), float(row[_BD])
         c, s = math.cos(theta), math.sin(theta)
         cx, cy = -s_d * math.cos(b_d), -s_d * math.sin(b_d)
-        ex = r[k.PX] + c * cx - s * cy - r[k.X]
-        ey = r[k.PY] + s * cx + c * cy - r[k.Y]
+        ex = r[tk.PX] + c * cx - s * cy - r[tk.X]
+        ey = r[tk.PY] + s * cx + c * cy - r[tk.Y]
         return c * ex + s * ey if self.gains.lag_along else math.hypot(ex, ey)
 
     def _slow(self, env: Any, leader: int) -> None:

@@ -5,7 +5,7 @@ fixed cost (a few microseconds a call) was most of the runner's bookkeeping
 time, by one loop over teams and robots that performs the same float
 operations in the same order: the sums it keeps are bit for bit those of the
 numpy code (``tests/baselines/test_batch_kernels.py`` checks it against that
-code). Compiled as :func:`formation_env.baselines.kernels.jit` compiles
+code). Compiled as :func:`formation_env.baselines.tracker_kernels.jit` compiles
 (cached on disk, no fastmath); this file imports nothing else that numba
 compiles, so its cache stays valid as long as this file is unchanged.
 """
@@ -17,7 +17,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from formation_env.baselines.kernels import jit
+from formation_env.baselines.tracker_kernels import jit
 
 __all__ = ["FLOAT_SUMS", "INT_SUMS", "TEAM_SUMS", "record_step", "scan_protocols"]
 

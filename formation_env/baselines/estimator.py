@@ -47,7 +47,7 @@ own velocity and heading: robots of a formation move alike.
 **Layout.** The trackers of ``B`` teams of ``N`` robots live in one
 :class:`TrackerBank`: a ``(B, N, 14)`` float64 state array, a ``(B, N)`` bool
 array ``has_track`` and a ``(B, N)`` int64 array ``updates``. The numba kernels
-of :mod:`~formation_env.baselines.kernels` (``track_step``, ``track_update``,
+of :mod:`~formation_env.baselines.tracker_kernels` (``track_step``, ``track_update``,
 ``track_restart``, ``view_heading``) advance one robot ``(b, n)`` of it; the
 controller's kernel calls them in its loop over teams and robots.
 :class:`TargetTracker` is one robot's view of a bank (or a bank of its own).
@@ -61,8 +61,8 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from formation_env.baselines import kernels as k
-from formation_env.baselines.kernels import hypot_py
+from formation_env.baselines import tracker_kernels as k
+from formation_env.baselines.tracker_kernels import hypot_py
 from formation_env.world import angles
 
 __all__ = ["TargetTracker", "TrackerBank"]
@@ -221,7 +221,7 @@ class TargetTracker:
     def view_heading(self, heading: float, low: float, high: float) -> float | None:
         """``heading`` moved to keep the target's bearing within ``[low, high]``, or None.
 
-        See :func:`~formation_env.baselines.kernels.view_heading`: None when
+        See :func:`~formation_env.baselines.tracker_kernels.view_heading`: None when
         ``heading`` already keeps the target in view, or the estimate is missing or stale.
         """
         bank = self._bank
