@@ -76,15 +76,17 @@ class EpisodeEvents:
         self._counts[rows] = 0
         self._record(positions, flags, rows, False)
 
-    def step(self, positions: FloatArray, flags: BoolArray) -> None:
-        """Count one step of every team from its poses and sensing flags after the step.
+    def step(self, positions: FloatArray, flags: BoolArray, rows: BoolArray | None = None) -> None:
+        """Count one step of every team (or of the teams ``rows``) from its poses and flags.
 
         Args:
-            positions: ``(B, N, 2)`` robot centres, m.
+            positions: ``(B, N, 2)`` robot centres, m, after the step.
             flags: ``(B, N, 6)`` this step's sensing flags
                 (:func:`formation_env.world.sensing.readings_of`'s layout).
+            rows: ``(B,)`` bool, the teams that stepped (default: all); the
+                others' counters and touching pairs are untouched.
         """
-        self._record(positions, flags, self._every_team, True)
+        self._record(positions, flags, self._every_team if rows is None else rows, True)
 
     def _record(
         self, positions: FloatArray, flags: BoolArray, rows: BoolArray, count: bool

@@ -256,8 +256,8 @@ class TeamBatch:
         self._no_messages = np.zeros((b, n), dtype=np.int64)
 
     # ------------------------------------------------------------------ step
-    def advance(self, commands: FloatArray) -> Readings:
-        """Advance every team one step of ``dt`` seconds; return the new readings.
+    def advance(self, commands: FloatArray, running: BoolArray | None = None) -> Readings:
+        """Advance every team (or the teams ``running``) one step of ``dt`` seconds.
 
         Args:
             commands: ``(B, N, 3)`` finite float64 actions in [-1, 1]: forward
@@ -265,17 +265,29 @@ class TeamBatch:
                 limits (the leader's first two are replaced by its path
                 follower unless ``options.leader_agent``). Not checked here:
                 the front ends check what users give them.
+            running: ``(B,)`` bool, the teams to advance (default: all). The
+                others stand still in simulated time: their world, pans, step
+                counters, faults, channels, sensing draws and events are
+                untouched (their rows of ``commands`` are ignored), so a
+                team's episode is the same whichever teams step with it.
+
+        Returns:
+            The readings of every team (those of the teams not advanced are
+            their last step's).
         """
-        self._advance(commands)
+        self._advance(commands, running)
         return self.readings
 
-    def _advance(self, commands: FloatArray) -> None:
+    def _advance(self, commands: FloatArray, running: BoolArray | None = None) -> None:
         """:meth:`advance` without building the readings (the front ends read the arrays)."""
         opts = self.options
-        for channel in self.channels:
-            channel.step()
+        rows = None if running is None or running.all() else np.flatnonzero(running)
+        teams = range(self.num_teams) if rows is None else rows.tolist()
+        for t in teams:
+            self.channels[t].step()
         if self.has_faults:
-            for t, faults in enumerate(self.faults):
+            for t in teams:
+                faults = self.faults[t]
                 faults.step(float(self._steps[t]) * opts.dt, self._pans[t], self.graphs.sensors[t])
                 self.channels[t].set_muted(faults.muted())
         b, n = self.num_teams, self.n
@@ -284,7 +296,7 @@ class TeamBatch:
             commands, self.max_speed, self.max_turn, self.max_pan_rate, forward, turn, rates
         )
         if not opts.leader_agent:
-            self._drive_leaders(forward, turn)
+            self._drive_leaders(forward, turn, None if rows is None else running)
         stuck = self._free
         if self.has_faults:
             sensors = self.graphs.sensors
@@ -302,11 +314,18 @@ class TeamBatch:
             stuck,
             pans,
         )
+        if running is not None and rows is not None:
+            pans[~running] = self._pans[~running]
         self._pans = pans
-        self.world.advance(forward, turn)
-        self._steps += 1
-        self._sense()
-        self.events.step(self.world._positions, self._flags)
+        self.world.advance(forward, turn, rows)
+        if rows is None:
+            self._steps += 1
+            self._sense()
+            self.events.step(self.world._positions, self._flags)
+        else:
+            self._steps[rows] += 1
+            self._sense(rows)
+            self.events.step(self.world._positions, self._flags, np.asarray(running))
 
     def _sense_rngs(self) -> Any:
         """The teams' sensing generators as a numba typed list (rebuilt after a reset)."""
@@ -319,10 +338,16 @@ class TeamBatch:
         state["_rng_list"] = None  # rebuilt from the generators, which pickle
         return state
 
-    def _drive_leaders(self, forward: FloatArray, turn: FloatArray) -> None:
-        """The leaders' commands: the path follower's, or standing still while paused."""
+    def _drive_leaders(
+        self, forward: FloatArray, turn: FloatArray, running: BoolArray | None = None
+    ) -> None:
+        """The leaders' commands: the path follower's, or standing still while paused.
+
+        Teams not ``running`` (default: all run) keep their progress along the path.
+        """
+        drive = ~self._paused if running is None else ~self._paused & running
         self.leaders.command(
-            ~self._paused,
+            drive,
             self.world._positions,
             self.world.headings,
             self.graphs.leader,

@@ -166,28 +166,38 @@ class BatchWorld:
             self._get_rows, n, self._pp, self._pa, self._positions, self._angles, self._headings
         )
 
-    def advance(self, forward: FloatArray, turn: FloatArray) -> None:
-        """Advance every team by ``dt`` seconds.
+    def advance(
+        self, forward: FloatArray, turn: FloatArray, rows: npt.NDArray[np.intp] | None = None
+    ) -> None:
+        """Advance every team (or the teams ``rows``) by ``dt`` seconds.
 
         Args:
             forward: ``(B, N)`` finite float64 forward speeds, m/s.
             turn: ``(B, N)`` finite float64 turn rates, rad/s.
+            rows: Indices of the teams to step (default: all); the others'
+                spaces, speeds and turn rates are untouched (their commands ignored).
 
         The same limits as :meth:`World.step`, robot by robot.
         """
         f = np.array(forward, dtype=np.float64, order="C")
         w = np.array(turn, dtype=np.float64, order="C")
         limit(f, w, self._speeds, self._turns, self._dv, self._dw, self._max_speed, self._max_turn)
+        addresses = self._addresses
+        if rows is not None:
+            still = np.ones(len(self._worlds), dtype=np.bool_)
+            still[rows] = False
+            f[still], w[still] = self._speeds[still], self._turns[still]
+            addresses = addresses[:, rows]
         self._speeds, self._turns = f, w
-        spaces, set_data, set_num, get_data, get_num = self._addresses
+        spaces, set_data, set_num, get_data, get_num = addresses
         step_spaces(
             chipmunk_functions(), spaces, set_data, set_num, get_data, get_num,
             self._substeps, self._h, self._get_rows, self._set_rows, f, w, 1.5 * self._h,
             self._pa, self._pv, self._sv, self._sw,
         )  # fmt: skip
         self._take()
-        for world in self._worlds:
-            world._steps += 1
+        for t in range(len(self._worlds)) if rows is None else rows.tolist():
+            self._worlds[t]._steps += 1
 
     # ------------------------------------------------------------------ state
     @property
