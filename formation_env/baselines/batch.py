@@ -112,6 +112,14 @@ class BatchRecorder:
         slow = running & (speed != 1.0)
         self.slowdown[slow] += 1.0 - speed[slow]
 
+    def restart(self, teams: Sequence[int]) -> None:
+        """Zero the sums of ``teams`` (their episodes start again)."""
+        rows = np.asarray(teams, dtype=np.intp)
+        for sums in (self._teams, self._counts, self._sums, self.leader_sums, self.hidden):
+            sums[rows] = 0
+        self.collisions[rows] = 0
+        self.slowdown[rows] = 0.0
+
     def recorder(self, team: int) -> EpisodeRecorder:
         """Team ``team``'s sums as an :class:`EpisodeRecorder` (for its metrics)."""
         names = self.core.names

@@ -11,7 +11,7 @@ from formation_env.graphs.switching import reassign_targets
 from formation_env.wrappers.features import FEATURE_INDEX, SLOT_FEATURES
 
 if TYPE_CHECKING:
-    from formation_env.wrappers.reassignment import Reassignment
+    from formation_env.wrappers.decisions import DecisionPoints
 
 __all__ = ["CHOOSERS", "choose"]
 
@@ -23,7 +23,7 @@ individually optimal edge on the multi-graph re-weighted by the
 impossible-monitoring table (Algorithm 9)."""
 
 
-def choose(name: str, process: Reassignment, rng: np.random.Generator) -> int:
+def choose(name: str, process: DecisionPoints, rng: np.random.Generator) -> int:
     """The slot that the scripted chooser ``name`` (one of :data:`CHOOSERS`) picks now.
 
     Raises:

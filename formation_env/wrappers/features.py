@@ -17,7 +17,7 @@ from formation_env.graphs.control import evaluate_control_graph
 from formation_env.world.sensing import SensorGeometry
 
 if TYPE_CHECKING:
-    from formation_env.wrappers.reassignment import Reassignment
+    from formation_env.wrappers.decisions import DecisionPoints
 
 __all__ = ["FEATURE_INDEX", "ROBOT_FEATURES", "SLOT_FEATURES", "Limits", "observe", "sensor_limits"]
 
@@ -52,7 +52,7 @@ FEATURE_INDEX: dict[str, int] = {name: i for i, name in enumerate(SLOT_FEATURES)
 """Column of each slot feature in a slot row."""
 
 
-def observe(p: Reassignment, robot: int | None = None) -> npt.NDArray[np.float32]:
+def observe(p: DecisionPoints, robot: int | None = None) -> npt.NDArray[np.float32]:
     """The features of ``robot`` (default: the deciding one) in ``p``, flat float32."""
     v = p.robot if robot is None else robot
     interval = next((periodic for u, periodic in p.pending if u == v), False)
