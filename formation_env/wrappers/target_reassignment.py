@@ -43,7 +43,12 @@ RENDER_MODES: tuple[str, ...] = ("human", "rgb_array")
 _METADATA: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 10}
 
 
-def _info(process: Reassignment) -> dict[str, Any]:
+def step_info(process: Any) -> dict[str, Any]:
+    """The ``info`` of a decision step: counts, the next deciding robot, the metrics at the end.
+
+    ``process`` is a :class:`Reassignment` or a batched team
+    (:class:`~formation_env.wrappers.batch_reassignment.TeamDecisions`).
+    """
     info: dict[str, Any] = {
         "env_steps": process.steps,
         "decisions": process.decisions,
@@ -111,7 +116,7 @@ class TargetReassignmentEnv(gymnasium.Env[npt.NDArray[np.float32], np.int64]):
                 run_seed = int(self.np_random.integers(2**31))
             self._carry = p.reset(run_seed)
             if p.pending:
-                return p.observation(), _info(p)
+                return p.observation(), step_info(p)
             run_seed = int(self.np_random.integers(2**31))
         raise ScenarioError(
             "reset", f"{_MAX_EMPTY_EPISODES} runs in a row had no decision point; raise the noise"
@@ -134,7 +139,7 @@ class TargetReassignmentEnv(gymnasium.Env[npt.NDArray[np.float32], np.int64]):
         reward = self._carry + (0.0 if p.pending else p.advance())
         self._carry = 0.0
         obs = p.observation() if p.pending else np.zeros(p.observation_size, np.float32)
-        info = _info(p)
+        info = step_info(p)
         if invalid:
             info["invalid"] = True
         return obs, float(reward), p.finished, p.truncated, info
@@ -240,7 +245,7 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
                 f"{_MAX_EMPTY_EPISODES} runs in a row had no decision point; raise the noise",
             )
         self.agents = list(self.possible_agents)
-        info = _info(p)
+        info = step_info(p)
         return self._observe(), {a: dict(info) for a in self.agents}
 
     def step(
@@ -288,7 +293,7 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         reward = self._carry + p.advance()
         self._carry = 0.0
         observations = self._observe()
-        info = _info(p)
+        info = step_info(p)
         agents = list(self.agents)
         rewards = dict.fromkeys(agents, float(reward))
         terminations = dict.fromkeys(agents, p.finished)
