@@ -34,6 +34,11 @@ def _train(args: argparse.Namespace) -> int:
         "decision_interval": args.decision_interval,
         "max_cycles": args.max_cycles,
     }
+    params = dict(args.param)
+    if args.num_envs is not None:
+        if "n_envs" in params:
+            raise ScenarioError("--num-envs", "give --num-envs or --param n_envs=..., not both")
+        params["n_envs"] = args.num_envs
     try:
         folder = train(
             args.algo,
@@ -48,9 +53,12 @@ def _train(args: argparse.Namespace) -> int:
             ray_address=args.ray_address,
             overwrite=args.overwrite,
             log=_tell,
-            **dict(args.param),
+            **params,
         )
     except ScenarioError as error:
+        if error.field == "n_envs" and args.num_envs is not None:
+            message = str(error).removeprefix("n_envs: ")
+            raise ScenarioError("--num-envs", message) from None
         raise as_param_error(error, args.param) from None
     print(f"wrote the model to {folder}/")
     return 0
@@ -88,6 +96,12 @@ def add_training_commands(sub: Any) -> None:
     )
     train.add_argument("--decision-interval", type=int, help="also decide every N steps")
     train.add_argument("--max-cycles", type=int, default=3000, help="env steps per episode")
+    train.add_argument(
+        "--num-envs",
+        type=int,
+        help="maskable-ppo, ppo: env copies stepped per rollout step (default 1); maskable-ppo "
+        "steps that many teams as one batch (formation_env.learning.batch_vec_env)",
+    )
     train.add_argument("--ray-address", help="rllib-ppo: join this Ray cluster")
     add_progress(train)
     train.add_argument(

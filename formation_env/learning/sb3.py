@@ -33,7 +33,10 @@ Unless ``n_steps`` is given it is lowered to fit the timesteps asked for (and
 timesteps trained are recorded in ``config.json``.
 
 Options of this module, not of the algorithm: ``n_envs`` (env copies, default
-1) and ``checkpoint_every`` (save ``checkpoints/model_<steps>_steps.zip``
+1; for ``maskable-ppo`` with more than one, the teams of one
+:class:`~formation_env.learning.batch_vec_env.BatchReassignmentVecEnv`, stepped
+as one batch, unless ``big_loss`` lists several thresholds, which takes
+``DummyVecEnv`` copies) and ``checkpoint_every`` (save ``checkpoints/model_<steps>_steps.zip``
 every this many timesteps, default ``None``: never). Progress bars need
 ``rich`` and ``tqdm``, TensorBoard logs (``tb/``) need ``tensorboard``; without
 them training runs without. Everything is written to a hidden sibling
@@ -154,6 +157,13 @@ def _make_env(config: TrainConfig, n_envs: int) -> Any:
     )
 
     if config.algo == "maskable-ppo":
+        big_loss = config.env.get("big_loss")
+        if n_envs > 1 and (isinstance(big_loss, int) or len(set(big_loss or ())) <= 1):
+            from formation_env.learning.batch_vec_env import BatchReassignmentVecEnv
+
+            return VecMonitor(
+                BatchReassignmentVecEnv(n_envs, config.scenario, config.course, **config.env)
+            )
 
         def make() -> Any:
             return Monitor(TargetReassignmentEnv(config.scenario, config.course, **config.env))

@@ -107,6 +107,11 @@ def test_library_entry_points_name_a_negative_seed(tmp_path: Path) -> None:
         (["evaluate", "--backend", "nope"], "--backend", "ray"),
         (["train", "--algo", "nope"], "--algo", "maskable-ppo"),
         (["train", "--algo", "ppo", "--param", "nokey=1"], "--param nokey", "learning_rate"),
+        (
+            ["train", "--algo", "ppo", "--num-envs", "2", "--param", "n_envs=2"],
+            "--num-envs",
+            "both",
+        ),
         (["compare", "--policies", "dynamic", "--noise", "loud"], "--noise", "view-edge"),
         (["compare", "--policies", "clever"], "--policies", "nearest"),
         (["compare", "--policies", "dynamic", "--focus", "Nobody"], "--focus", "Shayke"),

@@ -110,3 +110,15 @@ def test_a_tiny_maskable_ppo_run_completes() -> None:
     )  # fmt: skip
     model.learn(total_timesteps=256)
     assert model.num_timesteps >= 256
+
+
+def test_training_uses_the_batched_vec_env_for_maskable_ppo_with_several_envs() -> None:
+    from formation_env.learning import TrainConfig
+    from formation_env.learning.sb3 import _make_env
+
+    one = TrainConfig("maskable-ppo", "aibo-diamond", env={**FAST, "big_loss": 4})
+    env = _make_env(one, 3)
+    assert isinstance(env.venv, BatchReassignmentVecEnv) and env.num_envs == 3
+    several = TrainConfig("maskable-ppo", "aibo-diamond", env={**FAST, "big_loss": [4, 20]})
+    assert isinstance(_make_env(several, 2), DummyVecEnv)  # a batch shares one threshold
+    assert isinstance(_make_env(one, 1), DummyVecEnv)
