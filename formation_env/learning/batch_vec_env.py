@@ -96,6 +96,8 @@ class BatchReassignmentVecEnv(VecEnv):
         self._carry = np.zeros(self.num_envs)
         self._actions = np.zeros(self.num_envs, dtype=np.int64)
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._runs = [0] * self.num_envs  # runs started since the slot's episode ended
+        self._ended: dict[int, tuple[dict[str, Any], float]] = {}
 
     # ------------------------------------------------------------------ episodes
     def _start(self, teams: list[int], seeds: Sequence[int | None]) -> None:
@@ -147,31 +149,64 @@ class BatchReassignmentVecEnv(VecEnv):
         self._actions = np.asarray(actions).reshape(self.num_envs)
 
     def step_wait(self) -> VecEnvStepReturn:
-        """Apply each team's choice, run the batch to the next decisions; auto-reset ended teams."""
+        """Apply each team's choice, run the batch to the next decisions; auto-reset ended teams.
+
+        A team whose episode ends is restarted inside the batch's run (see
+        :meth:`BatchReassignment.advance`), so it reaches its next first
+        decision together with the teams still on their way to theirs.
+        """
         p = self.process
         actions = self._actions.tolist()
         invalid = [self._apply(team, int(a)) for team, a in zip(p.teams, actions, strict=True)]
-        p.advance()
-        rewards = (self._carry + p.take_rewards()).astype(np.float32)
-        self._carry[:] = 0.0
-        dones = p.done
+        self._ended = {}
+        p.advance(self._restart)
+        accrued = p.take_rewards()
+        rewards = np.zeros(self.num_envs, dtype=np.float32)
+        dones = np.zeros(self.num_envs, dtype=np.bool_)
         infos: list[dict[str, Any]] = []
         for j, team in enumerate(p.teams):
-            info = step_info(team)
+            if j in self._ended:
+                info, reward = self._ended[j]
+                self._carry[j] = accrued[j]  # the new episode's, before its first decision
+                self.reset_infos[j] = step_info(team)
+                dones[j] = True
+            else:
+                info = step_info(team)
+                info["TimeLimit.truncated"] = False
+                reward = self._carry[j] + accrued[j]
+                self._carry[j] = 0.0
             if invalid[j]:
                 info["invalid"] = True
-            info["TimeLimit.truncated"] = bool(team.truncated and not team.finished)
-            if dones[j]:
-                info["terminal_observation"] = np.zeros(p.observation_size, np.float32)
+            rewards[j] = reward
             infos.append(info)
-        ended = np.flatnonzero(dones).tolist()
-        if ended:
-            self._start(ended, [None] * len(ended))
-            for j in ended:
-                self.reset_infos[j] = step_info(p.teams[j])
-        for j in range(self.num_envs):
             self._store(j)
         return self._obs.copy(), rewards, dones, infos
+
+    def _restart(self, j: int) -> int:
+        """Team ``j``'s episode ended in :meth:`step_wait`: note it, return its next run's seed.
+
+        The first end of a step is the slot's episode (its info and reward are
+        kept for the step's return); a later one is a run that ended before
+        its first decision point, started again with a drawn seed.
+        """
+        p = self.process
+        team = p.teams[j]
+        if j not in self._ended:
+            info = step_info(team)
+            info["TimeLimit.truncated"] = bool(team.truncated and not team.finished)
+            info["terminal_observation"] = np.zeros(p.observation_size, np.float32)
+            self._ended[j] = (info, float(self._carry[j] + p.rewards[j]))
+            self._carry[j] = 0.0
+            self._runs[j] = 1
+        elif self._runs[j] >= _MAX_EMPTY_EPISODES:
+            raise ScenarioError(
+                "reset",
+                f"{_MAX_EMPTY_EPISODES} runs in a row had no decision point; raise the noise",
+            )
+        else:
+            self._runs[j] += 1
+        p.rewards[j] = 0.0
+        return self._run_seed(j, None)
 
     def _apply(self, team: TeamDecisions, action: int) -> bool:
         """Apply ``action`` to ``team``'s deciding robot; whether it was an invalid one (kept)."""

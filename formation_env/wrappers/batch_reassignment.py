@@ -25,7 +25,7 @@ sequence of several is refused: a batch shares its options), no
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -216,11 +216,20 @@ class BatchReassignment:
         return done
 
     # ------------------------------------------------------------------ stepping
-    def advance(self) -> None:
+    def advance(self, restart: Callable[[int], int | None] | None = None) -> None:
         """Step the teams with nothing pending until every team has a decision or has ended.
 
         Only those teams step (the others stand still); each step's reward
         goes to :attr:`rewards`.
+
+        Args:
+            restart: Called with a team's index when its episode ends (its
+                metrics and :attr:`rewards` still those of the episode):
+                the seed of its next episode, which then starts at once and
+                runs on with the others to its first decision (its reward
+                zeroed: take it in the call), or ``None`` to leave it ended.
+                Restarting inside the loop spares a vector env a second run
+                of the restarted teams alone.
         """
         for t, team in enumerate(self.teams):
             self._waiting[t] = bool(team._pending)
@@ -252,7 +261,12 @@ class BatchReassignment:
             truncated = core.truncated & running & ~finished
             for t in np.flatnonzero(due | finished | truncated).tolist():
                 self._note(t, hit[t], bool(finished[t]), bool(truncated[t]))
-            running &= ~(self._done | self._waiting)
+            if restart is not None:
+                for t in np.flatnonzero(finished | truncated).tolist():
+                    seed = restart(t)
+                    if seed is not None:
+                        self.reset([seed], [t])
+            running = ~(self._done | self._waiting)
 
     def _note(self, t: int, hit: BoolArray, finished: bool, truncated: bool) -> None:
         """Team ``t``'s decisions due after its step, and whether its episode ended."""
