@@ -40,6 +40,7 @@ from formation_env.core.teams import TeamBatch
 from formation_env.envs.options import resolve_options
 from formation_env.errors import ScenarioError
 from formation_env.graphs.switching import Update
+from formation_env.kernels.decisions import FINISHED, TRUNCATED, scan_decisions
 from formation_env.scenario import Scenario
 from formation_env.wrappers.decisions import DecisionPoints
 from formation_env.wrappers.reassignment import check_settings
@@ -216,7 +217,9 @@ class BatchReassignment:
         return done
 
     # ------------------------------------------------------------------ stepping
-    def advance(self, restart: Callable[[int], int | None] | None = None) -> None:
+    def advance(
+        self, restart: Callable[[int], int | None] | None = None, *, every: bool = True
+    ) -> None:
         """Step the teams with nothing pending until every team has a decision or has ended.
 
         Only those teams step (the others stand still); each step's reward
@@ -230,43 +233,50 @@ class BatchReassignment:
                 zeroed: take it in the call), or ``None`` to leave it ended.
                 Restarting inside the loop spares a vector env a second run
                 of the restarted teams alone.
+            every: Run until every team waits (``True``), or only until some
+                team does (``False``: for callers that decide for the ready
+                teams while the others run on).
         """
         for t, team in enumerate(self.teams):
             self._waiting[t] = bool(team._pending)
         running = ~(self._done | self._waiting)
         core, controller = self.core, self.controller
         wc, wf = self.weights
-        big = self.big_loss
-        n = self.n
+        big, interval = self.big_loss, self.decision_interval or 0
+        max_cycles = core.options.max_cycles
+        b, n = self.num_teams, self.n
+        hit = np.zeros((b, n), dtype=np.bool_)
+        flags = np.zeros(b, dtype=np.int64)
+        flagged = np.zeros(b, dtype=np.int64)
+        live = np.empty((b, n), dtype=np.bool_)
         while running.any():
-            live = np.repeat(running[:, None], n, axis=1)
+            live[:] = running[:, None]
             actions = controller.act(self._obs, None, live)
             core._advance(actions.astype(np.float64), running)
             np.copyto(self._obs, observations(core), where=live[..., None])
             self.recorder.record(running)
             m = core.metrics
-            follows = core.graphs.targets >= 0
-            count = (follows & m.in_distance & m.in_angle).sum(axis=1)
-            followers = follows.sum(axis=1)
-            share = np.divide(count, followers, out=np.zeros(self.num_teams), where=followers > 0)
-            step = wc * m.connected.astype(np.float64) + wf * share
-            self.rewards[running] += step[running]
-            lost = core.frames_lost
-            hit = follows & (lost > big) & ((lost - big - 1) % (big + 1) == 0)
-            hit &= running[:, None]
-            due = hit.any(axis=1)
-            if self.decision_interval:
-                due |= running & (core.steps % self.decision_interval == 0)
-            finished = core.finished & running
-            truncated = core.truncated & running & ~finished
-            for t in np.flatnonzero(due | finished | truncated).tolist():
-                self._note(t, hit[t], bool(finished[t]), bool(truncated[t]))
-            if restart is not None:
-                for t in np.flatnonzero(finished | truncated).tolist():
-                    seed = restart(t)
-                    if seed is not None:
-                        self.reset([seed], [t])
-            running = ~(self._done | self._waiting)
+            count = scan_decisions(
+                running, m.connected, m.in_distance, m.in_angle, core.graphs.targets,
+                core._frames_lost, core._steps, core.leaders.done, big, interval, max_cycles,
+                wc, wf, self.rewards, hit, flags, flagged,
+            )  # fmt: skip
+            if count:
+                ended = []
+                for t in flagged[:count].tolist():
+                    code = int(flags[t])
+                    finished, truncated = bool(code & FINISHED), bool(code & TRUNCATED)
+                    self._note(t, hit[t], finished, truncated)
+                    if finished or truncated:
+                        ended.append(t)
+                if restart is not None:
+                    for t in ended:
+                        seed = restart(t)
+                        if seed is not None:
+                            self.reset([seed], [t])
+                running = ~(self._done | self._waiting)
+                if not every and not running.all():
+                    return
 
     def _note(self, t: int, hit: BoolArray, finished: bool, truncated: bool) -> None:
         """Team ``t``'s decisions due after its step, and whether its episode ended."""
