@@ -50,6 +50,7 @@ bench: install
 	$(BIN)/python benchmarks/bench_vector.py
 	$(BIN)/python benchmarks/bench_allocation.py
 	$(BIN)/python benchmarks/bench_diagnosis.py
+	$(BIN)/python benchmarks/bench_reassignment.py
 
 # Mutation testing of the modules that decide results ([tool.mutmut] in
 # pyproject.toml); long (hours on two cores), resumable, not part of `test`.

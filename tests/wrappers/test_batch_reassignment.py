@@ -104,3 +104,32 @@ def test_a_reset_team_starts_over_while_the_others_wait() -> None:
 def test_several_thresholds_are_refused() -> None:
     with pytest.raises(ScenarioError, match=r"^big_loss:"):
         BatchReassignment(2, big_loss=[8, 11])
+
+
+def test_deciding_as_soon_as_a_team_is_ready_changes_no_team() -> None:
+    # every=False: the ready teams decide while the others run on (an asynchronous driver)
+    process = BatchReassignment(len(SEEDS), "aibo-diamond", **SETTINGS)
+    process.reset(SEEDS)
+    got: list[list[tuple[int, int]]] = [[] for _ in SEEDS]
+    while not process.done.all():
+        process.advance(every=False)
+        ready = [t for t, team in enumerate(process.teams) if team.pending]
+        assert ready or process.done.all()
+        for t in ready:
+            team = process.teams[t]
+            while team.pending:
+                slot = choose("nearest", team, np.random.default_rng(0))
+                got[t].append((team.steps, slot))
+                team.apply(slot)
+    for t, seed in enumerate(SEEDS):
+        p = Reassignment("aibo-diamond", **SETTINGS)
+        p.reset(seed)
+        want = []
+        while not p.done:
+            slot = choose("nearest", p, np.random.default_rng(0))
+            want.append((p.steps, slot))
+            p.apply(slot)
+            if not p.pending:
+                p.advance()
+        assert got[t] == want
+        assert process.teams[t].metrics() == p.metrics()
