@@ -10,7 +10,9 @@ directory or its ``model.zip``.
 
 ======================  ========================================================
 ``maskable-ppo``        sb3-contrib ``MaskablePPO`` on the single-agent
-                        ``TargetReassignmentEnv`` (masks from ``action_masks()``)
+                        ``TargetReassignmentEnv`` (masks from ``action_masks()``);
+                        with ``n_envs`` > 1 on the batched
+                        ``BatchReassignmentVecEnv`` (one core for every team)
 ``ppo``                 stable-baselines3 ``PPO`` with one policy shared by every
                         robot of ``ParallelTargetReassignmentEnv`` (a VecEnv with
                         one slot per robot); masked choices keep the edge

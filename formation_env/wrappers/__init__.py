@@ -14,7 +14,9 @@ id                                      class
 
 :class:`ParallelTargetReassignmentEnv` is the decentralised PettingZoo variant
 (each robot chooses its own target); :mod:`~formation_env.wrappers.reassignment`
-holds the decision process both share.
+holds the decision process both share, :mod:`~formation_env.wrappers.decisions`
+its per-team choice code, and :mod:`~formation_env.wrappers.batch_reassignment`
+the same process for a batch of teams (what training at scale steps).
 """
 
 from __future__ import annotations
