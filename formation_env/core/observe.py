@@ -55,14 +55,14 @@ def observations(batch: TeamBatch) -> npt.NDArray[np.float32]:
     out = np.empty(batch.graphs.static_obs.shape, dtype=np.float32)
     fill_observations(
         batch.graphs.static_obs,
-        batch._flags,
-        batch._values,
+        batch.sensing.flags,
+        batch.sensing.values,
         batch._pans,
-        batch._frames_lost,
+        batch.sensing.frames_lost,
         batch.world._speeds,
         batch.world._turns,
         batch.inbox_counts(),
-        batch._last,
+        batch.sensing.last,
         _COLUMNS,
         out,
     )

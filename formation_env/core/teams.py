@@ -14,6 +14,9 @@ batch size and whatever the other teams do. The PettingZoo env
 (``formation_v0``) is the view of a batch of one; the vector envs are views
 of larger batches.
 
+The sensing step and the loss counts are :class:`~formation_env.core.sensing.BatchSensing`'s
+(``batch.sensing``); this class owns the rest and the episode's lifecycle.
+
 Event-driven parts stay per team and cost nothing while nothing happens:
 the channel delivers messages only when some are in flight, faults are
 stepped only when the options have any, and a team's control-graph arrays
@@ -35,29 +38,19 @@ from formation_env.core.events import EpisodeEvents
 from formation_env.core.graphs import TeamGraphs
 from formation_env.core.leaders import LeaderPaths
 from formation_env.core.measures import TeamMetrics, team_metrics
+from formation_env.core.sensing import BatchSensing
 from formation_env.envs.options import EnvOptions, team_markers
 from formation_env.errors import ScenarioError
 from formation_env.kernels.drive import move_pans, split_commands
-from formation_env.kernels.sensing import sense_all
-from formation_env.kernels.steps import (
-    count_losses,
-    draw_noise,
-    generator_list,
-    set_generator,
-)
+from formation_env.kernels.steps import generator_list, set_generator
 from formation_env.world.batch_physics import BatchWorld
 from formation_env.world.channel import BroadcastChannel
 from formation_env.world.contacts import ObstacleShapes
 from formation_env.world.courses import PathFollower, arena_for
-from formation_env.world.detection import CostTables, cost_factors, marker_factors
+from formation_env.world.detection import marker_factors
 from formation_env.world.faults import FaultState
 from formation_env.world.physics import World
-from formation_env.world.sensing import (
-    Readings,
-    detection_parameters,
-    marker_visibility,
-    readings_of,
-)
+from formation_env.world.sensing import Readings, marker_visibility
 
 __all__ = ["TeamBatch", "TeamRandom"]
 
@@ -123,22 +116,16 @@ class TeamBatch:
         self.max_turn = np.array([dyn[i].max_turn_rate for i in range(n)])
         self.max_pan_rate = np.array([dyn[i].max_pan_rate for i in range(n)])
         self.markers = colours
-        # A world built from the tables: their factor, each step (None: not so built).
-        self._cost_tables = (
-            CostTables.of(options.scenario) if options.detection.from_costs else None
-        )
         self.segments = options.segments
         self.start: FloatArray = self.graphs.start
         lead = self.graphs.initial.leader
         self.arena = arena_for(options.course, self.start - self.start[lead])
         self.has_faults = bool(options.faults) or options.random_faults is not None
-        model = options.detection
-        self._model = detection_parameters(model, bursts=model.miss_correlation > 0.0)
+        self.sensing = BatchSensing(options, self.graphs, self.radii, self.segments)
         self._random: list[TeamRandom | None] = [None] * b
         self._built = False
         self._rng_list: Any = None
         self.world: BatchWorld
-        self._readings: Readings | None = None
         # Hidden-target steps and contacts begun, counted after every step.
         shapes = ObstacleShapes.of(options.course.obstacles, self.arena)
         self.events = EpisodeEvents(shapes, self.radii, b)
@@ -222,16 +209,12 @@ class TeamBatch:
         pans = np.clip(g.desired[idx, :, 1], g.limits.pan_min[idx], g.limits.pan_max[idx])
         pans[g.targets[idx] < 0] = 0.0
         self._pans[idx] = pans
-        self._frames_lost[idx] = 0
-        self._little[idx] = 0
-        self._big[idx] = 0
-        self._last[idx] = 0.0
-        self._detector[idx] = True
+        self.sensing.restart(idx)
         self._steps[idx] = 0
         self._paused[idx] = False
         self._speed_scale[idx] = 1.0
         self._sense(idx)
-        self.events.restart(idx, self.world._positions, self._flags)
+        self.events.restart(idx, self.world._positions, self.sensing.flags)
 
     def _allocate(self) -> None:
         b, n = self.num_teams, self.n
@@ -240,21 +223,10 @@ class TeamBatch:
         self.faults: list[FaultState] = [None] * b  # type: ignore[list-item]
         self.channels: list[BroadcastChannel] = [None] * b  # type: ignore[list-item]
         self._pans = np.zeros((b, n))
-        self._frames_lost = np.zeros((b, n), dtype=np.int64)
-        self._little = np.zeros((b, n), dtype=np.int64)
-        self._big = np.zeros((b, n), dtype=np.int64)
-        self._last = np.zeros((b, n, 2))
-        self._detector = np.ones((b, n, n), dtype=np.bool_)  # (observer, target): fired last frame
         self._steps = np.zeros(b, dtype=np.int64)
         self._paused = np.zeros(b, dtype=np.bool_)
         self._speed_scale = np.ones(b)  # fraction of the course speed each leader drives at
-        self._working = np.ones((b, n), dtype=np.bool_)
         self._free = np.zeros((0, 0))  # no head is stuck (move_pans' "none")
-        self._flags = np.zeros((b, n, 6), dtype=np.bool_)  # the last readings, as sensed
-        self._values = np.full((b, n, 5), np.nan)
-        self._every_team = np.ones(b, dtype=np.bool_)
-        self._draws = np.empty((b, n))  # this step's detection draws and noise (scratch)
-        self._noise = np.empty((b, 2 * n))
         self._no_messages = np.zeros((b, n), dtype=np.int64)
 
     # ------------------------------------------------------------------ step
@@ -323,11 +295,11 @@ class TeamBatch:
         if rows is None:
             self._steps += 1
             self._sense()
-            self.events.step(self.world._positions, self._flags)
+            self.events.step(self.world._positions, self.sensing.flags)
         else:
             self._steps[rows] += 1
             self._sense(rows)
-            self.events.step(self.world._positions, self._flags, np.asarray(running))
+            self.events.step(self.world._positions, self.sensing.flags, np.asarray(running))
 
     def _sense_rngs(self) -> Any:
         """The teams' sensing generators as a numba typed list (rebuilt after a reset)."""
@@ -362,83 +334,21 @@ class TeamBatch:
             turn[rows, self.graphs.leader] *= self._speed_scale
 
     def _sense(self, rows: npt.NDArray[np.intp] | None = None) -> None:
-        """Sense every team, or only the teams ``rows`` (just reset: the others keep theirs).
-
-        Only the sensed teams draw from their generators, and their first
-        readings count towards their losses, as every step's do.
-        """
-        g = self.graphs
-        b, n = self.num_teams, self.n
-        sensed = self._every_team
-        if rows is not None and len(rows) < b:
-            sensed = np.zeros(b, dtype=np.bool_)
-            sensed[rows] = True
-        draws, noise = self._draws, self._noise
-        draw_noise(self._sense_rngs(), sensed, draws, noise)
-        if self.has_faults:
-            self._working = np.stack(
-                [f.working(g.sensors[t], g.targets[t]) for t, f in enumerate(self.faults)]
-            )
-        flags = np.empty((b, n, 6), dtype=np.bool_)
-        values = np.empty((b, n, 5))
-        if not sensed.all():  # the others keep this step's readings
-            flags[:] = self._flags
-            values[:] = self._values
-        limits = g.limits
-        visibility = g.visibility
-        if self._cost_tables is not None:
-            visibility = visibility * cost_factors(
-                self._cost_tables,
-                self.world._positions,
-                self.world.headings,
-                self._pans,
-                g.targets,
-                g.sensors,
-            )
-        sense_all(
+        """Sense every team, or only the teams ``rows`` (:meth:`BatchSensing.sense`)."""
+        self.sensing.sense(
+            self._sense_rngs(),
             self.world._positions,
             self.world.headings,
             self._pans,
-            g.targets,
-            self._working,
-            limits.fov_min,
-            limits.fov_max,
-            limits.range_min,
-            limits.range_max,
-            self.radii,
-            visibility,
-            self.segments,
-            self._model,
-            self._detector,
-            sensed,
-            draws,
-            noise,
-            flags,
-            values,
+            self.faults if self.has_faults else None,
+            rows,
         )
-        opts = self.options
-        count_losses(
-            flags,
-            values,
-            g.targets,
-            sensed,
-            self._frames_lost,
-            self._little,
-            self._big,
-            self._last,
-            opts.little_loss,
-            opts.big_loss,
-        )
-        self._flags, self._values = flags, values
-        self._readings = None
         self._metrics: TeamMetrics | None = None
 
     @property
     def readings(self) -> Readings:
         """This step's readings of every team: ``(B, N)`` views (built when first asked)."""
-        if self._readings is None:
-            self._readings = readings_of(self._flags, self._values)
-        return self._readings
+        return self.sensing.readings
 
     # ------------------------------------------------------------ team edits
     def set_target(self, team: int, v: int, u: int, sensor: str | int | None = None) -> None:
@@ -450,8 +360,7 @@ class TeamBatch:
         """
         self.graphs.set_target(team, v, u, sensor)
         if self._built:
-            self._frames_lost[team, v] = 0
-            self._last[team, v] = 0.0
+            self.sensing.forget(team, v)
             self._metrics = None
 
     def set_leader(self, team: int, v: int) -> None:
@@ -491,7 +400,7 @@ class TeamBatch:
                 self.world._positions,
                 self.world.headings,
                 g,
-                self._frames_lost,
+                self.sensing.frames_lost,
                 self.options,
             )
         return self._metrics
@@ -509,22 +418,22 @@ class TeamBatch:
     @property
     def frames_lost(self) -> IntArray:
         """``(B, N)`` consecutive steps each follower has not detected its target."""
-        return _frozen(self._frames_lost)
+        return _frozen(self.sensing.frames_lost)
 
     @property
     def little_losses(self) -> IntArray:
         """``(B, N)`` losses that reached ``little_loss + 1`` frames, this episode."""
-        return _frozen(self._little)
+        return _frozen(self.sensing.little)
 
     @property
     def big_losses(self) -> IntArray:
         """``(B, N)`` losses that reached ``big_loss + 1`` frames, this episode."""
-        return _frozen(self._big)
+        return _frozen(self.sensing.big)
 
     @property
     def last_reading(self) -> FloatArray:
         """``(B, N, 2)`` last measured separation (m) and bearing (rad), held while lost."""
-        return _frozen(self._last)
+        return _frozen(self.sensing.last)
 
     @property
     def steps(self) -> IntArray:

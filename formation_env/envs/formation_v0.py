@@ -377,10 +377,10 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
         return step_infos(
             self.agents,
             self._graph.edge_names,
-            core._flags[0, :, DETECTED],  # without building the whole Readings
-            core._frames_lost[0],
-            core._little[0],
-            core._big[0],
+            core.sensing.flags[0, :, DETECTED],  # without building the whole Readings
+            core.sensing.frames_lost[0],
+            core.sensing.little[0],
+            core.sensing.big[0],
             core.events.hidden_target_steps[0],
             faults,
             metrics,

@@ -258,7 +258,7 @@ class BatchReassignment:
             m = core.metrics
             count = scan_decisions(
                 running, m.connected, m.in_distance, m.in_angle, core.graphs.targets,
-                core._frames_lost, core._steps, core.leaders.done, big, interval, max_cycles,
+                core.sensing.frames_lost, core._steps, core.leaders.done, big, interval, max_cycles,
                 wc, wf, self.rewards, hit, flags, flagged,
             )  # fmt: skip
             if count:
