@@ -58,6 +58,7 @@ register_envs()
 _ENVS = ("env", "parallel_env", "raw_env")
 _SUBPACKAGES = (
     "baselines",
+    "calibration",
     "core",
     "envs",
     "evaluation",
@@ -77,6 +78,10 @@ def __getattr__(name: str) -> Any:
         from formation_env import envs
 
         return getattr(envs, name)
+    if name == "calibrate":
+        from formation_env.calibration import calibrate
+
+        return calibrate
     if name == "vector_env":
         from formation_env.vector import vector_env
 
@@ -112,6 +117,7 @@ __all__ = [
     "__version__",
     "affected_set",
     "allocate",
+    "calibrate",
     "control_graph",
     "enumerate_control_graphs",
     "env",

@@ -1,0 +1,254 @@
+"""The calibration report: the mapping, the verdicts, both control graphs, the tables, the fit.
+
+:func:`report_markdown` writes the Markdown that ``formation-env calibrate``
+puts next to the calibrated scenario; :func:`report_json` the same content as
+plain data.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from formation_env.calibration.compare import ALPHA, Comparison
+from formation_env.calibration.fit import corrected_rate
+from formation_env.calibration.run import CalibrationResult
+from formation_env.errors import FormationEnvError
+from formation_env.evaluation.report import markdown_table
+from formation_env.graphs.export import EDGE_COLUMNS, control_graph_to_json, edge_rows
+from formation_env.intervals import format_decimal
+from formation_env.jsonable import json_ready
+from formation_env.scenario import ATTRIBUTES, Scenario, Sensor
+
+__all__ = ["MAPPING", "report_json", "report_markdown"]
+
+MAPPING = (
+    "cost = -ln(p), p the per-frame detection probability. An edge's weight "
+    "c_d + c_f + c_p + c_m (attribute weights 1) is then -ln of the probability that "
+    "its sensor detects its target in a frame, and a path's cost -ln of the probability "
+    "that every link of it detects in a frame; for p near 1, -ln p is about 1 - p, the "
+    "expected fraction of frames lost. Costs are in nats."
+)
+"""The mapping from detection rate to cost, as the report states it."""
+
+_CONVENTIONS = (
+    "- Calibration refits the costs, not the brackets: every row keeps its hand-made range.",
+    "- Fit: weighted least squares of -ln p = c_d[row] + c_f[row] + c_p[row] + c_m[colour] "
+    "over the grid cells; a cell with k detections in n frames is read as "
+    "p = (k + 0.5) / (n + 1) (continuity correction: 0 and n detections stay finite) "
+    "and weighs (n + 1) p / (1 - p), the inverse binomial variance of a log rate. "
+    "Frames in sequence with miss bursts are correlated, so the weights are relative.",
+    "- Only sums are determined per sensor: the cheapest fitted field-of-view row, pan "
+    "row and colour cost 0 and the distance rows carry the level (a distance cost below "
+    "0 is raised to 0).",
+    "- Costs are written as exact decimals rounded to 3 places. A row the world never "
+    "detected in keeps its continuity-corrected cost, about ln(2 (n + 1)) (6 nats at 200 "
+    "frames), large but finite: `inf` would remove its edges and could leave no legal "
+    "control graph, and the measurement shows only that p is below about 1/n.",
+    "- attribute_weights are written as 1: with every cost in nats a weight times a cost "
+    "cannot be told apart from the cost, so weights have nothing to fit.",
+    "- Every robot's world colour is written as its `marker`, so that the fitted marker "
+    "costs apply to it.",
+)
+
+
+def _graph(scenario: Scenario) -> tuple[dict[str, Any] | None, str]:
+    """The control graph of ``scenario`` as JSON and as a Markdown section."""
+    from formation_env.graphs.control import control_graph
+    from formation_env.graphs.multigraph import monitoring_multigraph
+
+    try:
+        graph = control_graph(monitoring_multigraph(scenario))
+    except FormationEnvError as error:
+        return None, f"no control graph: {error}"
+    head = f"leader {graph.leader_name}, total cost {float(graph.total_cost):.3f}"
+    return control_graph_to_json(graph), head + "\n\n" + markdown_table(
+        EDGE_COLUMNS, edge_rows(graph)
+    )
+
+
+def _cost(value: Any) -> str:
+    return format_decimal(value)
+
+
+def _sensor(scenario: Scenario, robot_type: str, name: str) -> Sensor:
+    return next(s for s in scenario.robot_types[robot_type].sensors if s.name == name)
+
+
+def _table_rows(result: CalibrationResult) -> list[list[Any]]:
+    rows: list[list[Any]] = []
+    for m in result.measurements:
+        fit = result.fits[(m.robot_type, m.sensor)]
+        hand = next(
+            s for s in result.original.robot_types[m.robot_type].sensors if s.name == m.sensor
+        )
+        new = next(
+            s for s in result.scenario.robot_types[m.robot_type].sensors if s.name == m.sensor
+        )
+        for attribute in ATTRIBUTES:
+            old_rows = getattr(hand, attribute).entries
+            new_rows = getattr(new, attribute).entries
+            for r, (a, b) in enumerate(zip(old_rows, new_rows, strict=True)):
+                fitted = not math.isnan(float(fit.factor(attribute)[r]))
+                rows.append(
+                    [m.robot_type, m.sensor, attribute, str(a.range), _cost(a.cost), _cost(b.cost),
+                     "fitted" if fitted else "kept"]
+                )  # fmt: skip
+        for colour in m.colours:
+            before = hand.marker_costs.get(colour)
+            old = "-" if before is None else _cost(before)
+            rows.append(
+                [m.robot_type, m.sensor, "marker", colour, old, _cost(new.marker_costs[colour]),
+                 "fitted"]
+            )  # fmt: skip
+    return rows
+
+
+def _fit_rows(result: CalibrationResult) -> list[list[Any]]:
+    rows: list[list[Any]] = []
+    for m in result.measurements:
+        fit = result.fits[(m.robot_type, m.sensor)]
+        _, detected, frames = m.cells()
+        rates = corrected_rate(detected, frames)
+        never = "; ".join(f"{k} rows {list(v)}" for k, v in fit.never_detected.items() if v)
+        rows.append(
+            [m.robot_type, m.sensor, fit.cells, float(np.mean(rates)) if rates.size else math.nan,
+             fit.residual, fit.max_residual, "yes" if fit.clipped else "no", never or "-"]
+        )  # fmt: skip
+    return rows
+
+
+def _verdict_rows(comparison: Comparison) -> list[list[Any]]:
+    return [
+        [r.course, r.metric, r.hand_made, r.calibrated, r.difference,
+         f"[{r.low:.3g}, {r.high:.3g}]", r.p, r.p_holm, r.verdict]
+        for r in comparison.rows
+    ]  # fmt: skip
+
+
+def report_markdown(result: CalibrationResult, comparison: Comparison | None) -> str:
+    """The Markdown report of a calibration and (when run) its comparison in episodes."""
+    lines = [
+        f"# Calibration of {result.original.name}",
+        "",
+        f"Detection noise `{result.noise}`; {result.frames} frames per grid cell, "
+        f"{result.points} sample points per row, probe seed {result.seed}.",
+        "",
+        "## Mapping",
+        "",
+        MAPPING,
+        "",
+        "## Conventions",
+        "",
+        *_CONVENTIONS,
+        "",
+    ]
+    if comparison is not None:
+        seeds = comparison.seeds
+        lines += [
+            "## Do calibrated costs lose their targets less?",
+            "",
+            f"Scripted policy `{comparison.policy}`, noise `{comparison.noise}`, "
+            f"{len(seeds)} seeds per scenario and course ({seeds[0]}..{seeds[-1]}), the same "
+            "seeds for both. Difference = calibrated - hand-made, with its 95% Welch "
+            f"interval; p: Welch t-test; p (Holm): adjusted over every course and metric; "
+            f"verdict at {ALPHA} on the Holm-adjusted p. `connected_pct`: % of steps the team "
+            "was connected (higher is better); `big_losses`: runs of lost frames past the "
+            "big-loss threshold (lower is better).",
+            "",
+            markdown_table(
+                [
+                    "course",
+                    "metric",
+                    "hand-made",
+                    "calibrated",
+                    "difference",
+                    "95% CI",
+                    "p",
+                    "p (Holm)",
+                    "verdict",
+                ],
+                _verdict_rows(comparison),
+            ),
+            "",
+        ]
+    for title, scenario in (("hand-made", result.original), ("calibrated", result.scenario)):
+        lines += [f"## Control graph, {title}", "", _graph(scenario)[1], ""]
+    lines += [
+        "## Tables",
+        "",
+        markdown_table(
+            ["type", "sensor", "attribute", "range / colour", "hand-made", "calibrated", ""],
+            _table_rows(result),
+        ),
+        "",
+        "## Fit",
+        "",
+        "Per sensor: cells fitted, their mean corrected detection rate, the weighted RMS and "
+        "the largest residual of -ln p (nats), whether a distance cost was raised to 0, "
+        "and rows the world never detected in.",
+        "",
+        markdown_table(
+            [
+                "type",
+                "sensor",
+                "cells",
+                "mean rate",
+                "RMS residual",
+                "max residual",
+                "clipped",
+                "never detected",
+            ],
+            _fit_rows(result),
+        ),
+        "",
+    ]
+    if result.kept:
+        lines += ["Rows that kept their hand-made cost (not probed, or never seeable):", ""]
+        lines += [f"- {t} / {s} / {a} row {r}" for t, s, a, r in result.kept]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def report_json(result: CalibrationResult, comparison: Comparison | None) -> dict[str, Any]:
+    """The report's content as JSON-ready data (NaN as ``null``)."""
+    data: dict[str, Any] = {
+        "scenario": result.original.name,
+        "noise": result.noise,
+        "frames": result.frames,
+        "points": result.points,
+        "seed": result.seed,
+        "mapping": MAPPING,
+        "control_graphs": {
+            "hand_made": _graph(result.original)[0],
+            "calibrated": _graph(result.scenario)[0],
+        },
+        "fits": [
+            {
+                "type": t,
+                "sensor": s,
+                **{
+                    name: fit.factor(name).tolist()
+                    for name in ("distance", "field_of_view", "pan", "marker")
+                },
+                "residual": fit.residual,
+                "max_residual": fit.max_residual,
+                "cells": fit.cells,
+                "never_detected": fit.never_detected,
+                "clipped": fit.clipped,
+            }
+            for (t, s), fit in result.fits.items()
+        ],
+        "kept": [list(k) for k in result.kept],
+    }
+    if comparison is not None:
+        data["comparison"] = {
+            "policy": comparison.policy,
+            "noise": comparison.noise,
+            "seeds": list(comparison.seeds),
+            "rows": list(comparison.rows),
+        }
+    ready: dict[str, Any] = json_ready(data)
+    return ready

@@ -1,0 +1,134 @@
+"""Measurement plan and table writing, with a synthetic probe in place of the world."""
+
+from __future__ import annotations
+
+import math
+from decimal import Decimal
+
+import numpy as np
+import pytest
+
+from formation_env.calibration import calibrate
+from formation_env.envs.options import team_markers
+from formation_env.presets import preset
+from formation_env.scenario import ATTRIBUTES, LENGTH_UNITS, CostEntry, Sensor, SensorTable
+from formation_env.scenario_io import scenario_from_dict, scenario_to_dict
+
+KNOWN_PAN = ("0.3", "0", "0.5")
+"""Known pan costs of the AIBO's three pan rows (cheapest 0, as the convention puts it)."""
+KNOWN_DISTANCE = "0.2"
+KNOWN_MARKERS = {"pink": "0.4", "yellow": "0", "sky blue": "0.1", "orange": "0.25"}
+
+
+def _known_sensor(sensor: Sensor) -> Sensor:
+    pan = SensorTable(
+        "pan",
+        tuple(
+            CostEntry(e.range, Decimal(c))
+            for e, c in zip(sensor.pan.entries, KNOWN_PAN, strict=True)
+        ),
+    )
+    distance = SensorTable(
+        "distance",
+        tuple(CostEntry(e.range, Decimal(KNOWN_DISTANCE)) for e in sensor.distance.entries),
+    )
+    fov = SensorTable(
+        "field_of_view", tuple(CostEntry(e.range, 0) for e in sensor.field_of_view.entries)
+    )
+    markers = {k: Decimal(v) for k, v in KNOWN_MARKERS.items()}
+    return Sensor(sensor.name, distance, fov, pan, markers)
+
+
+def _cost(table: SensorTable, value: float) -> float:
+    """The cheapest row containing ``value`` (scenario units), ``inf`` outside every row."""
+    costs = [float(e.cost) for e in table.entries if Decimal(repr(float(value))) in e.range]
+    return min(costs, default=math.inf)
+
+
+def synthetic_probe(known: Sensor, colours: dict[str, str], metres: float):
+    """A probe whose detection probability is exp(-cost) of the ``known`` tables, exactly."""
+    calls = []
+
+    def probe(options, observer, sensor, target, distances, angles, pans, *, frames, seed):
+        calls.append((observer, sensor, target, seed))
+        c_d = [_cost(known.distance, d / metres) for d in distances]
+        c_f = [_cost(known.field_of_view, math.degrees(a)) for a in angles]
+        c_p = [_cost(known.pan, math.degrees(p)) for p in pans]
+        total = np.add.outer(np.add.outer(c_d, c_f), c_p)
+        total += float(known.marker_costs.get(colours[target], 0))
+        return np.round(np.exp(-total) * frames) / frames
+
+    return probe, calls
+
+
+def test_calibration_recovers_known_tables_through_the_measurement_plan():
+    hand = preset("aibo-diamond")
+    known = _known_sensor(hand.robot_types["aibo"].sensors[0])
+    colours = dict(zip(hand.names, team_markers(hand), strict=True))
+    probe, calls = synthetic_probe(known, colours, LENGTH_UNITS[hand.length_unit])
+    result = calibrate(hand, frames=10**6, points=2, seed=7, probe=probe)
+    # One call per colour; orange is only Gavri's (the first AIBO), so Ubu looks at it.
+    assert [c[:3] for c in calls] == [
+        ("Ubu", "head", "Gavri"),
+        ("Gavri", "head", "Ubu"),
+        ("Gavri", "head", "Poli"),
+        ("Gavri", "head", "Shayke"),
+    ]
+    assert [c[3] for c in calls] == [7, 8, 9, 10]
+    sensor = result.scenario.robot_types["aibo"].sensors[0]
+    # Marker costs are fitted relative to the cheapest colour (yellow, 0): the level
+    # of the others moves into distance.
+    assert [str(e.cost) for e in sensor.pan.entries] == list(KNOWN_PAN)
+    assert [str(e.cost) for e in sensor.field_of_view.entries] == ["0"]
+    assert [str(e.cost) for e in sensor.distance.entries] == [KNOWN_DISTANCE]
+    assert {k: str(v) for k, v in sensor.marker_costs.items()} == KNOWN_MARKERS
+    assert [r.marker for r in result.scenario.robots] == list(team_markers(hand))
+    assert result.scenario.attribute_weights.marker == 1
+    assert result.kept == ()
+    assert result.fits[("aibo", "head")].residual < 1e-4
+
+
+def test_the_calibrated_scenario_is_a_scenario_file():
+    hand = preset("aibo-diamond")
+    known = _known_sensor(hand.robot_types["aibo"].sensors[0])
+    colours = dict(zip(hand.names, team_markers(hand), strict=True))
+    probe, _ = synthetic_probe(known, colours, LENGTH_UNITS[hand.length_unit])
+    result = calibrate(hand, frames=1000, points=1, probe=probe)
+    data = scenario_to_dict(result.scenario)
+    assert scenario_from_dict(data) == result.scenario
+    for table in ATTRIBUTES:
+        for row in data["robot_types"]["aibo"]["sensors"][0][table]:
+            assert Decimal(str(row["cost"])) == Decimal(str(row["cost"])).quantize(Decimal("0.001"))
+
+
+def test_rows_that_cannot_be_probed_keep_their_cost():
+    hand = preset("triangle-7-type1")
+    sensor = hand.robot_types["type1"].sensors[0]
+    open_row = CostEntry("(600, inf)", Decimal("1.5"))
+    wide = Sensor(
+        sensor.name,
+        SensorTable("distance", (*sensor.distance.entries, open_row)),
+        sensor.field_of_view,
+        sensor.pan,
+    )
+    types = {"type1": hand.robot_types["type1"].__class__(sensors=(wide,), radius=100)}
+    scenario = hand.with_changes(robot_types=types)
+
+    def probe(options, observer, name, target, distances, angles, pans, *, frames, seed):
+        return np.ones((len(distances), len(angles), len(pans)))
+
+    result = calibrate(scenario, frames=50, points=1, probe=probe)
+    last = len(wide.distance.entries) - 1
+    assert result.kept == (("type1", sensor.name, "distance", last),)
+    assert result.scenario.robot_types["type1"].sensors[0].distance.entries[last].cost == Decimal(
+        "1.5"
+    )
+    assert math.isnan(result.fits[("type1", sensor.name)].distance[last])
+
+
+@pytest.mark.parametrize("field", ["frames", "points", "seed"])
+def test_bad_arguments_are_named(field):
+    from formation_env.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=field):
+        calibrate(preset("aibo-diamond"), **{field: -1})
