@@ -19,8 +19,9 @@ from formation_env.intervals import Interval
 from formation_env.scenario import CostEntry, SensorTable
 
 EXACT_TOLERANCE = 1e-3
-"""Nats: rates from 10^6 frames, rounded to whole detections (the continuity
-correction and the rounding move a log rate by less than 1e-5)."""
+"""Nats: rates from 10^8 frames, rounded to whole detections (the continuity
+correction and the rounding move a log rate by at most about 1 / (n p), below
+1e-4 for the smallest p, exp(-8), of these tables)."""
 
 NOISY_SIGMAS = 4.0
 """With binomial counts, a fitted sum is within this many standard errors of one cell's
@@ -54,7 +55,7 @@ def _check_convention(fit):
 @given(costs, costs, costs, costs)
 def test_exact_rates_give_back_every_row_sum(d, f, p, m):
     tables = [d, f, p, m]
-    cells, detected, n, truth = _grid(tables, 10**6, None, 2)
+    cells, detected, n, truth = _grid(tables, 10**8, None, 2)
     fit = fit_sensor(cells, detected, n, [len(t) for t in tables])
     assert np.abs(fit.predict(cells) - truth).max() < EXACT_TOLERANCE
     _check_convention(fit)

@@ -132,3 +132,34 @@ def test_bad_arguments_are_named(field):
 
     with pytest.raises(ScenarioError, match=field):
         calibrate(preset("aibo-diamond"), **{field: -1})
+
+
+def test_the_report_flags_a_row_whose_detection_varies_inside_its_bracket():
+    from formation_env.calibration.report import (
+        MAPPING,
+        SPREAD_HINT,
+        report_json,
+        report_markdown,
+        same_graph,
+        within_row,
+    )
+
+    hand = preset("aibo-diamond")
+
+    def fading(options, observer, name, target, distances, angles, pans, *, frames, seed):
+        # Sure up to 0.6 m, then fading by e every 0.3 m: the AIBO's one distance row hides it.
+        p = np.exp(-np.maximum(0.0, np.asarray(distances) - 0.6) / 0.3)
+        return np.broadcast_to(p[:, None, None], (len(distances), len(angles), len(pans)))
+
+    result = calibrate(hand, frames=10**5, points=3, probe=fading)
+    measurement = result.measurements[0]
+    spread = within_row(measurement, result.fits[("aibo", "head")])
+    assert spread["distance"][0] > SPREAD_HINT
+    assert np.nanmax(spread["pan"]) < 1e-3 and spread["field_of_view"][0] < 1e-3
+    # Pan makes no difference, so every pan row costs the same and the graph keeps its shape.
+    assert same_graph(result)
+    text = report_markdown(result, None)
+    assert MAPPING in text and "(varies)" in text and "## Control graph, calibrated" in text
+    data = report_json(result, None)
+    assert data["same_control_graph"] is True
+    assert data["fits"][0]["pan"] == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)

@@ -14,10 +14,18 @@ The model of one sensor is additive in log rates::
 
 fitted by weighted least squares over the measured cells. A cell with ``k``
 detections in ``n`` frames is read as ``p = (k + 0.5) / (n + 1)`` (a
-continuity correction, so that 0 and ``n`` detections give finite logs), and
-weighs ``(n + 1) p / (1 - p)``, the inverse of the binomial variance of a log
-rate, ``(1 - p) / (n p)``. Frames in sequence with miss bursts are not
-independent, so those weights are relative, not exact variances.
+continuity correction, so that 0 and ``n`` detections give finite logs). Its
+log rate has the binomial variance ``v = (1 - p) / ((n + 1) p)``, and it
+weighs ``1 / (v + tau^2)``. ``tau^2`` is the variance between cells that the
+additive model does not explain (Paule and Mandel 1982): 0 when the cells
+scatter no more than their binomial variances allow (chi-square at most its
+degrees of freedom), else the value that brings it there. Without it, a
+wide row whose detection varies inside it (a distance row over which
+detection fades) would be fitted to its cells that never miss, whose
+binomial variance is nearly 0, and priced as if it never missed anywhere;
+with it, such cells weigh alike and the cost is the row's mean log rate.
+Frames in sequence with miss bursts also scatter more than binomially,
+which ``tau^2`` absorbs as well.
 
 Only sums are determined: adding ``s`` to every distance row and subtracting
 it from every pan row changes no prediction. The convention fixes that: the
@@ -84,11 +92,8 @@ class SensorFit:
         marker: Cost per colour (cheapest fitted colour 0); NaN likewise.
         residual: Weighted root-mean-square residual of the cells' ``-ln p``, nats.
         max_residual: Largest absolute residual of a cell's ``-ln p``, nats.
-        cells: Number of cells fitted.
-        never_detected: Per factor, the rows (or colours) in which no cell
-            detected anything: their cost is the continuity-corrected
-            estimate, large (about ``ln(2 (n + 1))``) but finite.
-        clipped: Whether a distance cost came out below 0 and was raised to 0.
+        model_error: ``tau``, the standard deviation between cells that the
+            additive model does not explain, nats (0: none beyond sampling).
     """
 
     distance: FloatArray
@@ -97,6 +102,7 @@ class SensorFit:
     marker: FloatArray
     residual: float
     max_residual: float
+    model_error: float
     cells: int
     never_detected: dict[str, tuple[int, ...]]
     clipped: bool
@@ -128,6 +134,42 @@ def _check(
         raise ScenarioError("cells", "a row index is out of range of its table")
     if (frames < 1).any() or (detected < 0).any() or (detected > frames).any():
         raise ScenarioError("detected", "counts must lie in 0..frames, with frames >= 1")
+
+
+def _solve(
+    design: FloatArray, target: FloatArray, variance: FloatArray, extra: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Least squares weighted ``1 / (variance + extra)``: solution, residuals, weights."""
+    weight = 1.0 / (variance + extra)
+    root = np.sqrt(weight)
+    fitted = np.linalg.lstsq(design * root[:, None], target * root, rcond=None)[0]
+    solution = np.asarray(fitted, dtype=np.float64)
+    residuals: FloatArray = target - design @ solution
+    return solution, residuals, weight
+
+
+def _extra_variance(design: FloatArray, target: FloatArray, variance: FloatArray) -> float:
+    """Paule-Mandel ``tau^2``: where ``sum(r^2 / (v + tau^2))`` equals the degrees of freedom.
+
+    0 when the chi-square at ``tau^2 = 0`` is already at most the degrees of
+    freedom (cells minus the rank of the design); found by bisection, as the
+    chi-square falls as ``tau^2`` grows.
+    """
+    freedom = target.size - (np.linalg.matrix_rank(design) if target.size else 0)
+
+    def excess(extra: float) -> float:
+        _, residuals, weight = _solve(design, target, variance, extra)
+        return float((weight * residuals**2).sum()) - freedom
+
+    if freedom <= 0 or excess(0.0) <= 0.0:
+        return 0.0
+    low, high = 0.0, max(float(np.var(target)), 1e-6)
+    while excess(high) > 0.0:
+        low, high = high, high * 4.0
+    for _ in range(50):
+        middle = (low + high) / 2.0
+        low, high = (middle, high) if excess(middle) > 0.0 else (low, middle)
+    return high
 
 
 def fit_sensor(
@@ -162,9 +204,9 @@ def fit_sensor(
     for column, offset in enumerate(offsets[:-1]):
         design[np.arange(index.shape[0]), offset + index[:, column]] = 1.0
     target = -np.log(corrected_rate(k, n))
-    weight = log_rate_weight(k, n)
-    root = np.sqrt(weight)
-    solution = np.linalg.lstsq(design * root[:, None], target * root, rcond=None)[0]
+    variance = 1.0 / log_rate_weight(k, n)
+    extra = _extra_variance(design, target, variance)
+    solution, residuals, weight = _solve(design, target, variance, extra)
     seen = np.asarray(design.any(axis=0), dtype=np.bool_)
     factors = [solution[a:b].copy() for a, b in itertools.pairwise(offsets)]
     masks = [seen[a:b] for a, b in itertools.pairwise(offsets)]
@@ -177,7 +219,6 @@ def fit_sensor(
             factors[0] += shift
     clipped = bool((factors[0][masks[0]] < 0).any())
     factors[0][masks[0]] = np.maximum(factors[0][masks[0]], 0.0)
-    residuals = target - design @ solution
     total = float(weight.sum())
     never = {
         name: tuple(int(r) for r in range(size) if masks[f][r] and not k[index[:, f] == r].any())
@@ -190,6 +231,7 @@ def fit_sensor(
         marker=factors[3],
         residual=float(np.sqrt((weight * residuals**2).sum() / total)) if total else 0.0,
         max_residual=float(np.abs(residuals).max()) if residuals.size else 0.0,
+        model_error=float(np.sqrt(extra)),
         cells=int(index.shape[0]),
         never_detected=never,
         clipped=clipped,

@@ -11,9 +11,11 @@ import math
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from formation_env.calibration.compare import ALPHA, Comparison
-from formation_env.calibration.fit import corrected_rate
+from formation_env.calibration.fit import FACTORS, SensorFit, corrected_rate
+from formation_env.calibration.measure import SensorMeasurement
 from formation_env.calibration.run import CalibrationResult
 from formation_env.errors import FormationEnvError
 from formation_env.evaluation.report import markdown_table
@@ -22,7 +24,9 @@ from formation_env.intervals import format_decimal
 from formation_env.jsonable import json_ready
 from formation_env.scenario import ATTRIBUTES, Scenario, Sensor
 
-__all__ = ["MAPPING", "report_json", "report_markdown"]
+__all__ = ["MAPPING", "SPREAD_HINT", "report_json", "report_markdown", "same_graph", "within_row"]
+
+FloatArray = NDArray[np.float64]
 
 MAPPING = (
     "cost = -ln(p), p the per-frame detection probability. An edge's weight "
@@ -36,10 +40,13 @@ MAPPING = (
 _CONVENTIONS = (
     "- Calibration refits the costs, not the brackets: every row keeps its hand-made range.",
     "- Fit: weighted least squares of -ln p = c_d[row] + c_f[row] + c_p[row] + c_m[colour] "
-    "over the grid cells; a cell with k detections in n frames is read as "
-    "p = (k + 0.5) / (n + 1) (continuity correction: 0 and n detections stay finite) "
-    "and weighs (n + 1) p / (1 - p), the inverse binomial variance of a log rate. "
-    "Frames in sequence with miss bursts are correlated, so the weights are relative.",
+    "over the grid cells. A cell with k detections in n frames is read as "
+    "p = (k + 0.5) / (n + 1) (continuity correction: 0 and n detections stay finite); its "
+    "log rate has the binomial variance v = (1 - p) / ((n + 1) p) and weighs "
+    "1 / (v + tau^2), tau^2 the variance between cells that the additive model does not "
+    "explain (Paule-Mandel: 0 unless the cells scatter more than binomially, as they do "
+    "when detection varies inside a row or misses come in bursts). Without tau^2, the "
+    "cells of a wide row that never miss would decide its cost alone.",
     "- Only sums are determined per sensor: the cheapest fitted field-of-view row, pan "
     "row and colour cost 0 and the distance rows carry the level (a distance cost below "
     "0 is raised to 0).",
@@ -69,6 +76,27 @@ def _graph(scenario: Scenario) -> tuple[dict[str, Any] | None, str]:
     )
 
 
+def same_graph(result: CalibrationResult) -> bool | None:
+    """Whether both scenarios choose the same leader and edges (``None``: one has no graph)."""
+    hand, calibrated = _graph(result.original)[0], _graph(result.scenario)[0]
+    if hand is None or calibrated is None:
+        return None
+    return _chosen(hand) == _chosen(calibrated)
+
+
+def _chosen(graph: dict[str, Any]) -> tuple[str, list[tuple[str, str, str]]]:
+    """The leader and the ``(follower, target, sensor)`` edges of a graph's JSON."""
+    edges = [(e["follower"], e["target"], e["sensor"]) for e in graph["control_graph"]]
+    return graph["leader"], edges
+
+
+_SAME = (
+    "Both scenarios choose the same control graph (the same leader and edges), so their "
+    "episodes differ only where the world reads the costs (marker costs); with the brackets "
+    "kept, calibration cannot move this team to another graph."
+)
+
+
 def _cost(value: Any) -> str:
     return format_decimal(value)
 
@@ -77,31 +105,68 @@ def _sensor(scenario: Scenario, robot_type: str, name: str) -> Sensor:
     return next(s for s in scenario.robot_types[robot_type].sensors if s.name == name)
 
 
+SPREAD_HINT = 0.3
+"""Nats: a row whose :func:`within_row` variation exceeds this is flagged in the report."""
+
+
+def within_row(measurement: SensorMeasurement, fit: SensorFit) -> dict[str, FloatArray]:
+    """Per attribute and row, how much detection varies inside the row's bracket, nats.
+
+    The residuals of ``-ln p`` are averaged per sample point of the attribute
+    (over every other attribute and colour); a row's value is the RMS of its
+    points' averages: 0 when detection is the same everywhere in the bracket,
+    large when it changes along it (a fade inside one distance row), which
+    one cost per row cannot express. NaN for a row without cells.
+    """
+    cells, detected, frames = measurement.cells()
+    residuals = -np.log(corrected_rate(detected, frames)) - fit.predict(cells)
+    grid = np.indices(measurement.rates.shape).reshape(4, -1).T
+    kept = ~np.isnan(measurement.rates.reshape(-1))
+    out = {}
+    for axis, attribute in enumerate(ATTRIBUTES, start=1):
+        rows = np.asarray(measurement.rows[attribute], dtype=np.intp)
+        point = grid[kept, axis]
+        sums = np.bincount(point, residuals, minlength=rows.size)
+        counts = np.bincount(point, minlength=rows.size)
+        means = np.divide(sums, counts, out=np.zeros(rows.size), where=counts > 0)
+        size = fit.factor(attribute).size
+        squares = np.bincount(rows, np.where(counts > 0, means**2, 0.0), minlength=size)
+        used = np.bincount(rows, counts > 0, minlength=size)
+        value = np.full(size, np.nan)
+        np.divide(squares, used, out=value, where=used > 0)
+        out[attribute] = np.sqrt(value)
+    return out
+
+
+def _spread(value: float) -> Any:
+    if math.isnan(value):
+        return math.nan
+    return f"{value:.3g} (varies)" if value > SPREAD_HINT else value
+
+
 def _table_rows(result: CalibrationResult) -> list[list[Any]]:
     rows: list[list[Any]] = []
     for m in result.measurements:
         fit = result.fits[(m.robot_type, m.sensor)]
-        hand = next(
-            s for s in result.original.robot_types[m.robot_type].sensors if s.name == m.sensor
-        )
-        new = next(
-            s for s in result.scenario.robot_types[m.robot_type].sensors if s.name == m.sensor
-        )
+        spread = within_row(m, fit)
+        hand = _sensor(result.original, m.robot_type, m.sensor)
+        new = _sensor(result.scenario, m.robot_type, m.sensor)
         for attribute in ATTRIBUTES:
-            old_rows = getattr(hand, attribute).entries
-            new_rows = getattr(new, attribute).entries
-            for r, (a, b) in enumerate(zip(old_rows, new_rows, strict=True)):
+            pairs = zip(
+                getattr(hand, attribute).entries, getattr(new, attribute).entries, strict=True
+            )
+            for r, (a, b) in enumerate(pairs):
                 fitted = not math.isnan(float(fit.factor(attribute)[r]))
                 rows.append(
                     [m.robot_type, m.sensor, attribute, str(a.range), _cost(a.cost), _cost(b.cost),
-                     "fitted" if fitted else "kept"]
+                     _spread(float(spread[attribute][r])), "fitted" if fitted else "kept"]
                 )  # fmt: skip
         for colour in m.colours:
             before = hand.marker_costs.get(colour)
             old = "-" if before is None else _cost(before)
             rows.append(
                 [m.robot_type, m.sensor, "marker", colour, old, _cost(new.marker_costs[colour]),
-                 "fitted"]
+                 "-", "fitted"]
             )  # fmt: skip
     return rows
 
@@ -115,7 +180,8 @@ def _fit_rows(result: CalibrationResult) -> list[list[Any]]:
         never = "; ".join(f"{k} rows {list(v)}" for k, v in fit.never_detected.items() if v)
         rows.append(
             [m.robot_type, m.sensor, fit.cells, float(np.mean(rates)) if rates.size else math.nan,
-             fit.residual, fit.max_residual, "yes" if fit.clipped else "no", never or "-"]
+             fit.residual, fit.max_residual, fit.model_error, "yes" if fit.clipped else "no",
+             never or "-"]
         )  # fmt: skip
     return rows
 
@@ -174,21 +240,37 @@ def report_markdown(result: CalibrationResult, comparison: Comparison | None) ->
             ),
             "",
         ]
+    if same_graph(result):
+        lines += [_SAME, ""]
     for title, scenario in (("hand-made", result.original), ("calibrated", result.scenario)):
         lines += [f"## Control graph, {title}", "", _graph(scenario)[1], ""]
     lines += [
         "## Tables",
         "",
+        "Costs in nats. spread: how much -ln p varies inside the row's bracket (the RMS over "
+        "its sample points of their mean residual); above "
+        f"{SPREAD_HINT} nats it is marked (varies): one cost cannot price that row, and a "
+        "finer bracket would let calibration do it.",
+        "",
         markdown_table(
-            ["type", "sensor", "attribute", "range / colour", "hand-made", "calibrated", ""],
+            [
+                "type",
+                "sensor",
+                "attribute",
+                "range / colour",
+                "hand-made",
+                "calibrated",
+                "spread",
+                "",
+            ],
             _table_rows(result),
         ),
         "",
         "## Fit",
         "",
         "Per sensor: cells fitted, their mean corrected detection rate, the weighted RMS and "
-        "the largest residual of -ln p (nats), whether a distance cost was raised to 0, "
-        "and rows the world never detected in.",
+        "the largest residual of -ln p (nats), tau (the model error, nats), whether a "
+        "distance cost was raised to 0, and rows the world never detected in.",
         "",
         markdown_table(
             [
@@ -198,6 +280,7 @@ def report_markdown(result: CalibrationResult, comparison: Comparison | None) ->
                 "mean rate",
                 "RMS residual",
                 "max residual",
+                "model error",
                 "clipped",
                 "never detected",
             ],
@@ -229,12 +312,10 @@ def report_json(result: CalibrationResult, comparison: Comparison | None) -> dic
             {
                 "type": t,
                 "sensor": s,
-                **{
-                    name: fit.factor(name).tolist()
-                    for name in ("distance", "field_of_view", "pan", "marker")
-                },
+                **{name: fit.factor(name).tolist() for name in FACTORS},
                 "residual": fit.residual,
                 "max_residual": fit.max_residual,
+                "model_error": fit.model_error,
                 "cells": fit.cells,
                 "never_detected": fit.never_detected,
                 "clipped": fit.clipped,
@@ -242,6 +323,7 @@ def report_json(result: CalibrationResult, comparison: Comparison | None) -> dic
             for (t, s), fit in result.fits.items()
         ],
         "kept": [list(k) for k in result.kept],
+        "same_control_graph": same_graph(result),
     }
     if comparison is not None:
         data["comparison"] = {

@@ -22,6 +22,9 @@ Subcommands:
 * ``compare --policies static,dynamic,random,nearest,models/X [--scenario]
   [--trials 15] [--out results/compare]``: learned against scripted
   reassignment on held-out seeds, with the evaluation's statistics.
+* ``calibrate --scenario aibo-diamond --out calibrated.yaml [--noise NAME] [--frames 200]
+  [--trials 10] [--report PATH]``: fit the sensor tables to the world's detection rates
+  (cost = -ln p), write the calibrated scenario and a report comparing both control graphs.
 
 ``SCENARIO`` is a scenario file (YAML or JSON) or a preset name. Bad input
 (and an output that cannot be written) ends with exit status 2 and one line
@@ -37,6 +40,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from formation_env.cli.calibration import add_calibration_commands
 from formation_env.cli.common import PROG, Parser
 from formation_env.cli.episodes import add_episode_commands
 from formation_env.cli.evaluation import add_evaluation_commands
@@ -64,6 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_episode_commands(sub)
     add_evaluation_commands(sub)
     add_training_commands(sub)
+    add_calibration_commands(sub)
     for command in sub.choices.values():
         options = {o for action in command._actions for o in action.option_strings}
         command.set_defaults(options=frozenset(options))
