@@ -63,6 +63,7 @@ nav:
   - Scripted baseline: baseline.md
   - Evaluation: evaluation.md
   - Learned reassignment: learning.md
+  - Calibration: calibration.md
   - Command line: cli.md
   - Speed: speed.md
   - Development: development.md
@@ -77,4 +78,5 @@ nav:
       - Evaluation: api/evaluation.md
       - Wrappers: api/wrappers.md
       - Learning: api/learning.md
+      - Calibration: api/calibration.md
       - World: api/world.md

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 
 from formation_env.cli import main
 from formation_env.cli.calibration import report_path
+from formation_env.graphs.control import control_graph
+from formation_env.graphs.multigraph import monitoring_multigraph
+from formation_env.scenario_io import load_scenario
 
 
 def run(capsys, *argv):
@@ -17,6 +21,51 @@ def run(capsys, *argv):
         status = stop.code
     out, err = capsys.readouterr()
     return status, out, err
+
+
+SMALL = [
+    "--frames", "20", "--points", "1", "--trials", "2", "--courses", "straight-6m",
+    "--max-cycles", "60", "--no-progress",
+]  # fmt: skip
+
+
+def test_calibrate_writes_a_scenario_that_loads_and_a_report(capsys, tmp_path):
+    out = tmp_path / "deep" / "diamond-calibrated.yaml"
+    status, stdout, err = run(
+        capsys, "calibrate", "--scenario", "aibo-diamond", "--noise", "blob-bursts",
+        "--out", str(out), *SMALL,
+    )  # fmt: skip
+    assert status == 0, err
+    calibrated = load_scenario(out)
+    graph = control_graph(monitoring_multigraph(calibrated))
+    assert graph.legal and calibrated.attribute_weights.distance == 1
+    assert all(r.marker for r in calibrated.robots)
+    report = out.with_name("diamond-calibrated-report.md")
+    text = report.read_text()
+    assert "cost = -ln(p)" in text and "## Control graph, calibrated" in text
+    assert text.count("| straight-6m |") == 2
+    data = json.loads(report.with_suffix(".json").read_text())
+    assert [r["metric"] for r in data["comparison"]["rows"]] == ["connected_pct", "big_losses"]
+    assert {r["verdict"] for r in data["comparison"]["rows"]} <= {
+        "better", "worse", "no detectable difference",
+    }  # fmt: skip
+    assert "straight-6m: connected_pct" in stdout
+    assert sorted(p.name for p in out.parent.iterdir()) == [
+        "diamond-calibrated-report.json", "diamond-calibrated-report.md",
+        "diamond-calibrated.yaml",
+    ]  # fmt: skip
+
+
+def test_report_option_and_json_out(capsys, tmp_path):
+    out, report = tmp_path / "c.json", tmp_path / "notes" / "r.md"
+    status, _, err = run(
+        capsys, "calibrate", "--out", str(out), "--report", str(report), *SMALL[:4],
+        "--trials", "0",
+    )  # fmt: skip
+    assert status == 0, err
+    assert json.loads(out.read_text())["name"] == "aibo-diamond"
+    assert "Do calibrated costs" not in report.read_text()
+    assert report.with_suffix(".json").exists()
 
 
 def test_report_path_sits_next_to_out():
@@ -62,3 +111,15 @@ def test_out_needs_a_scenario_suffix(capsys, tmp_path):
 def test_out_is_required(capsys):
     status, _, err = run(capsys, "calibrate")
     assert status == 2 and "--out" in err
+
+
+def test_ctrl_c_during_the_episodes_writes_nothing(capsys, tmp_path, monkeypatch):
+    import formation_env.calibration as calibration
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(calibration, "compare_scenarios", interrupted)
+    status, _, err = run(capsys, "calibrate", "--out", str(tmp_path / "c.yaml"), *SMALL)
+    assert status == 130 and err.strip().endswith("interrupted")
+    assert list(tmp_path.iterdir()) == []

@@ -127,10 +127,9 @@ def _pairs(scenario: Scenario, type_name: str) -> list[tuple[str, str, str]]:
 
 
 def _default_probe() -> Probe:
-    import importlib
+    from formation_env.world.probe import detection_rates
 
-    probe: Probe = importlib.import_module("formation_env.world.probe").detection_rates
-    return probe
+    return detection_rates
 
 
 def measure(

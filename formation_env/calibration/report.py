@@ -92,8 +92,9 @@ def _chosen(graph: dict[str, Any]) -> tuple[str, list[tuple[str, str, str]]]:
 
 _SAME = (
     "Both scenarios choose the same control graph (the same leader and edges), so their "
-    "episodes differ only where the world reads the costs (marker costs); with the brackets "
-    "kept, calibration cannot move this team to another graph."
+    "episodes can differ only by the remaining difference between the two worlds (above); "
+    "under this noise, with the brackets kept, calibration does not move this team to "
+    "another graph."
 )
 
 
@@ -212,7 +213,7 @@ def report_markdown(result: CalibrationResult, comparison: Comparison | None) ->
         "",
     ]
     if comparison is not None:
-        seeds = comparison.seeds
+        seeds, world = comparison.seeds, comparison.world
         lines += [
             "## Do calibrated costs lose their targets less?",
             "",
@@ -223,6 +224,15 @@ def report_markdown(result: CalibrationResult, comparison: Comparison | None) ->
             f"verdict at {ALPHA} on the Holm-adjusted p. `connected_pct`: % of steps the team "
             "was connected (higher is better); `big_losses`: runs of lost frames past the "
             "big-loss threshold (lower is better).",
+            "",
+            "Both sides run in one world: the env reads marker costs as physics (a cost c "
+            "scales detection by exp(-c)), and the calibrated marker costs carry the colours' "
+            "visibility measured in the hand-made world, so each side runs with the colour "
+            "visibilities that give both the same detection of every colour. Where a "
+            "calibrated marker cost exceeds what its colour loses in the measured world (a "
+            "sampling error; a visibility cannot exceed 1), both sides lose that little more: "
+            f"at most {world.shift:.3g} nats below the measured world. Largest difference "
+            f"between the two sides: {world.mismatch:.3g} nats.",
             "",
             markdown_table(
                 [
@@ -330,6 +340,7 @@ def report_json(result: CalibrationResult, comparison: Comparison | None) -> dic
             "policy": comparison.policy,
             "noise": comparison.noise,
             "seeds": list(comparison.seeds),
+            "world": {"shift": comparison.world.shift, "mismatch": comparison.world.mismatch},
             "rows": list(comparison.rows),
         }
     ready: dict[str, Any] = json_ready(data)

@@ -113,6 +113,14 @@ def calibrate(
 
     Raises:
         ScenarioError: A bad argument, named.
+
+    Example:
+        >>> import formation_env as fe
+        >>> result = calibrate(fe.preset("aibo-diamond"), "pan-limited", frames=50, points=1)
+        >>> [r.marker for r in result.scenario.robots]
+        ['orange', 'pink', 'yellow', 'sky blue']
+        >>> [str(e.range) for e in result.scenario.robot_types["aibo"].sensors[0].pan.entries]
+        ['[-90, -40)', '[-40, 40]', '(40, 90]']
     """
     check_whole(frames, "frames")
     check_whole(points, "points")

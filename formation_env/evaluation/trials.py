@@ -23,6 +23,7 @@ from formation_env.baselines.episode import EpisodeResult
 from formation_env.errors import ScenarioError
 from formation_env.evaluation.workers import BACKENDS, check_backend, map_rows
 from formation_env.scenario import Scenario
+from formation_env.world.config import DetectionModel
 from formation_env.world.noise import NOISE_MODELS, noise_model
 
 __all__ = [
@@ -94,6 +95,9 @@ class Trial:
             the same way (what the per-robot figures need).
         labels: Extra ``(column, value)`` pairs that describe the condition
             (e.g. ``("formation", "triangle")``); they follow ``condition`` in the row.
+        detection: A detection model to run under instead of ``noise``'s
+            (``None``: ``noise``'s); the row still records ``noise``, so name
+            the model's origin there.
     """
 
     condition: str
@@ -110,6 +114,7 @@ class Trial:
     focus: str | None = None
     all_robots: bool = False
     labels: tuple[tuple[str, Any], ...] = ()
+    detection: DetectionModel | None = None
 
 
 def run_trial(trial: Trial) -> dict[str, Any]:
@@ -185,6 +190,7 @@ def _settings(trial: Trial) -> tuple[Any, ...]:
         trial.faults,
         trial.message_loss,
         trial.noise,
+        trial.detection,
         trial.max_cycles,
         trial.policy_params,
     )
@@ -197,7 +203,7 @@ def _check_labels(trial: Trial) -> None:
 
 
 def _noise(trial: Trial) -> dict[str, Any]:
-    detection = noise_model(trial.noise)
+    detection = noise_model(trial.noise) if trial.detection is None else trial.detection
     return {} if detection is None else {"detection": detection}
 
 
