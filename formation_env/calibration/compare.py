@@ -47,6 +47,7 @@ from formation_env.world.sensing import marker_visibility
 __all__ = [
     "ALPHA",
     "METRICS",
+    "SIDES",
     "Comparison",
     "ComparisonRow",
     "SharedWorld",
@@ -60,7 +61,8 @@ METRICS: tuple[tuple[str, int], ...] = (("connected_pct", 1), ("big_losses", -1)
 ALPHA = 0.05
 """Family-wise error rate of the verdicts (Holm)."""
 
-_SIDES = ("hand-made", "calibrated")
+SIDES = ("hand-made", "calibrated")
+"""The two sides of the comparison, as the trial rows' ``side`` column names them."""
 
 
 @dataclass(frozen=True)
@@ -260,7 +262,7 @@ def compare_scenarios(
             detection=detection,
         )
         for name in names
-        for side, (scenario, detection) in zip(_SIDES, sides, strict=True)
+        for side, (scenario, detection) in zip(SIDES, sides, strict=True)
         for s in seeds
     ]
     results = run_trials(plan, workers=workers, progress=progress)
@@ -272,7 +274,7 @@ def compare_scenarios(
         for metric, sign in METRICS:
             a, b = (
                 [r[metric] for r in rows_out if r["course"] == name and r["side"] == side]
-                for side in _SIDES
+                for side in SIDES
             )
             d, low, high = mean_difference(a, b)
             raw.append(

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_env.calibration.compare import ALPHA, Comparison
+from formation_env.calibration.compare import ALPHA, SIDES, Comparison
 from formation_env.calibration.fit import FACTORS, SensorFit, corrected_rate
 from formation_env.calibration.measure import SensorMeasurement
 from formation_env.calibration.run import CalibrationResult
@@ -195,6 +195,71 @@ def _verdict_rows(comparison: Comparison) -> list[list[Any]]:
     ]  # fmt: skip
 
 
+_VERDICT_COLUMNS = (
+    "course", "metric", "hand-made", "calibrated", "difference", "95% CI", "p", "p (Holm)",
+    "verdict",
+)  # fmt: skip
+
+DIAGNOSTICS = ("hidden_target_steps", "little_losses", "collisions")
+"""Metrics shown beside the verdicts, untested, to read them by (see :func:`report_markdown`)."""
+
+_READING = (
+    "Reading the verdicts: calibration prices what the probe measures, a sensor's "
+    "detection of a target at a fixed pose with nothing in between. What a hand-made table "
+    "may price besides (a margin to the range limit or the edges of the field of view, "
+    "that keeps a target in view while the team turns; short edges that no body crosses) "
+    "costs nothing there. Where every row detects nearly always, the calibrated costs tie "
+    "and the graph falls to fewer hops and lower ids: long edges across the formation or "
+    "near a limit, which episodes then lose (hidden_target_steps counts the steps a "
+    "follower's target was in range and view but hidden)."
+)
+
+
+def _comparison_section(comparison: Comparison) -> list[str]:
+    """The verdict table of the episodes, with how it was run and the diagnostics."""
+    seeds, world = comparison.seeds, comparison.world
+    diagnostics = [
+        [course, *(_mean(comparison, course, side, m) for m in DIAGNOSTICS for side in SIDES)]
+        for course in dict.fromkeys(r.course for r in comparison.rows)
+    ]
+    return [
+        "## Do calibrated costs lose their targets less?",
+        "",
+        f"Scripted policy `{comparison.policy}`, noise `{comparison.noise}`, "
+        f"{len(seeds)} seeds per scenario and course ({seeds[0]}..{seeds[-1]}), the same "
+        "seeds for both. Difference = calibrated - hand-made, with its 95% Welch "
+        "interval; p: Welch t-test; p (Holm): adjusted over every course and metric; "
+        f"verdict at {ALPHA} on the Holm-adjusted p. `connected_pct`: % of steps the team "
+        "was connected (higher is better); `big_losses`: runs of lost frames past the "
+        "big-loss threshold (lower is better).",
+        "",
+        "Both sides run in one world: the env reads marker costs as physics (a cost c "
+        "scales detection by exp(-c)), and the calibrated marker costs carry the colours' "
+        "visibility measured in the hand-made world, so each side runs with the colour "
+        "visibilities that give both the same detection of every colour. Where a "
+        "calibrated marker cost exceeds what its colour loses in the measured world (a "
+        "sampling error; a visibility cannot exceed 1), both sides lose that little more: "
+        f"at most {world.shift:.3g} nats below the measured world. Largest difference "
+        f"between the two sides: {world.mismatch:.3g} nats.",
+        "",
+        markdown_table(_VERDICT_COLUMNS, _verdict_rows(comparison)),
+        "",
+        "Diagnostics (means per episode, hand-made / calibrated; not tested):",
+        "",
+        markdown_table(
+            ["course", *(f"{m} ({side})" for m in DIAGNOSTICS for side in SIDES)], diagnostics
+        ),
+        "",
+        _READING,
+        "",
+    ]
+
+
+def _mean(comparison: Comparison, course: str, side: str, metric: str) -> float:
+    values = [r[metric] for r in comparison.trials if r["course"] == course and r["side"] == side]
+    return float(np.mean(values)) if values else math.nan
+
+
 def report_markdown(result: CalibrationResult, comparison: Comparison | None) -> str:
     """The Markdown report of a calibration and (when run) its comparison in episodes."""
     lines = [
@@ -213,43 +278,7 @@ def report_markdown(result: CalibrationResult, comparison: Comparison | None) ->
         "",
     ]
     if comparison is not None:
-        seeds, world = comparison.seeds, comparison.world
-        lines += [
-            "## Do calibrated costs lose their targets less?",
-            "",
-            f"Scripted policy `{comparison.policy}`, noise `{comparison.noise}`, "
-            f"{len(seeds)} seeds per scenario and course ({seeds[0]}..{seeds[-1]}), the same "
-            "seeds for both. Difference = calibrated - hand-made, with its 95% Welch "
-            f"interval; p: Welch t-test; p (Holm): adjusted over every course and metric; "
-            f"verdict at {ALPHA} on the Holm-adjusted p. `connected_pct`: % of steps the team "
-            "was connected (higher is better); `big_losses`: runs of lost frames past the "
-            "big-loss threshold (lower is better).",
-            "",
-            "Both sides run in one world: the env reads marker costs as physics (a cost c "
-            "scales detection by exp(-c)), and the calibrated marker costs carry the colours' "
-            "visibility measured in the hand-made world, so each side runs with the colour "
-            "visibilities that give both the same detection of every colour. Where a "
-            "calibrated marker cost exceeds what its colour loses in the measured world (a "
-            "sampling error; a visibility cannot exceed 1), both sides lose that little more: "
-            f"at most {world.shift:.3g} nats below the measured world. Largest difference "
-            f"between the two sides: {world.mismatch:.3g} nats.",
-            "",
-            markdown_table(
-                [
-                    "course",
-                    "metric",
-                    "hand-made",
-                    "calibrated",
-                    "difference",
-                    "95% CI",
-                    "p",
-                    "p (Holm)",
-                    "verdict",
-                ],
-                _verdict_rows(comparison),
-            ),
-            "",
-        ]
+        lines += _comparison_section(comparison)
     if same_graph(result):
         lines += [_SAME, ""]
     for title, scenario in (("hand-made", result.original), ("calibrated", result.scenario)):
