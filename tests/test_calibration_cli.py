@@ -43,7 +43,7 @@ def test_calibrate_writes_a_scenario_that_loads_and_a_report(capsys, tmp_path):
     report = out.with_name("diamond-calibrated-report.md")
     text = report.read_text()
     assert "cost = -ln(p)" in text and "## Control graph, calibrated" in text
-    assert text.count("| straight-6m |") == 2
+    assert text.count("| straight-6m |") == 3  # two verdict rows, one of diagnostics
     data = json.loads(report.with_suffix(".json").read_text())
     assert [r["metric"] for r in data["comparison"]["rows"]] == ["connected_pct", "big_losses"]
     assert {r["verdict"] for r in data["comparison"]["rows"]} <= {
