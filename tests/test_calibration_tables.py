@@ -135,14 +135,8 @@ def test_bad_arguments_are_named(field):
 
 
 def test_the_report_flags_a_row_whose_detection_varies_inside_its_bracket():
-    from formation_env.calibration.report import (
-        MAPPING,
-        SPREAD_HINT,
-        report_json,
-        report_markdown,
-        same_graph,
-        within_row,
-    )
+    from formation_env.calibration.diagnostics import SPREAD_HINT, same_graph, within_row
+    from formation_env.calibration.report import MAPPING, report_json, report_markdown
 
     hand = preset("aibo-diamond")
 
@@ -163,3 +157,16 @@ def test_the_report_flags_a_row_whose_detection_varies_inside_its_bracket():
     data = report_json(result, None)
     assert data["same_control_graph"] is True
     assert data["fits"][0]["pan"] == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)
+
+
+def test_calibrate_takes_a_preset_name_or_file(tmp_path):
+    from formation_env.scenario_io import save_scenario
+
+    def sure(options, observer, name, target, distances, angles, pans, *, frames, seed):
+        return np.ones((len(distances), len(angles), len(pans)))
+
+    path = tmp_path / "diamond.yaml"
+    save_scenario(preset("aibo-diamond"), path)
+    by_name = calibrate("aibo-diamond", frames=10, points=1, probe=sure)
+    by_file = calibrate(path, frames=10, points=1, probe=sure)
+    assert by_name.scenario == by_file.scenario and by_name.original == preset("aibo-diamond")

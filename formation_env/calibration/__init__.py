@@ -13,6 +13,8 @@ detects in a frame.
 * :mod:`~formation_env.calibration.run`: :func:`calibrate` and :class:`CalibrationResult`.
 * :mod:`~formation_env.calibration.compare`: episodes of both scenarios, with the
   evaluation's statistics.
+* :mod:`~formation_env.calibration.diagnostics`: both control graphs, and how much
+  detection varies inside each row.
 * :mod:`~formation_env.calibration.report`: the Markdown and JSON report.
 """
 
@@ -21,7 +23,7 @@ from __future__ import annotations
 from formation_env.calibration.compare import Comparison, ComparisonRow, compare_scenarios
 from formation_env.calibration.fit import SensorFit, fit_sensor
 from formation_env.calibration.measure import SensorMeasurement
-from formation_env.calibration.report import report_json, report_markdown
+from formation_env.calibration.report import report_json, report_markdown, write_report
 from formation_env.calibration.run import CalibrationResult, calibrate
 
 __all__ = [
@@ -35,4 +37,5 @@ __all__ = [
     "fit_sensor",
     "report_json",
     "report_markdown",
+    "write_report",
 ]

@@ -2,29 +2,40 @@
 
 :func:`report_markdown` writes the Markdown that ``formation-env calibrate``
 puts next to the calibrated scenario; :func:`report_json` the same content as
-plain data.
+plain data; :func:`write_report` writes both to files.
 """
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from formation_env.calibration.compare import ALPHA, SIDES, Comparison
-from formation_env.calibration.fit import FACTORS, SensorFit, corrected_rate
-from formation_env.calibration.measure import SensorMeasurement
+from formation_env.calibration.diagnostics import (
+    SPREAD_HINT,
+    control_graph_json,
+    same_graph,
+    within_row,
+)
+from formation_env.calibration.fit import FACTORS, corrected_rate
 from formation_env.calibration.run import CalibrationResult
-from formation_env.errors import FormationEnvError
 from formation_env.evaluation.report import markdown_table
-from formation_env.graphs.export import EDGE_COLUMNS, control_graph_to_json, edge_rows
+from formation_env.files import new_file
 from formation_env.intervals import format_decimal
 from formation_env.jsonable import json_ready
 from formation_env.scenario import ATTRIBUTES, Scenario, Sensor
 
-__all__ = ["MAPPING", "SPREAD_HINT", "report_json", "report_markdown", "same_graph", "within_row"]
+__all__ = [
+    "MAPPING",
+    "report_json",
+    "report_markdown",
+    "write_report",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -61,35 +72,6 @@ _CONVENTIONS = (
 )
 
 
-def _graph(scenario: Scenario) -> tuple[dict[str, Any] | None, str]:
-    """The control graph of ``scenario`` as JSON and as a Markdown section."""
-    from formation_env.graphs.control import control_graph
-    from formation_env.graphs.multigraph import monitoring_multigraph
-
-    try:
-        graph = control_graph(monitoring_multigraph(scenario))
-    except FormationEnvError as error:
-        return None, f"no control graph: {error}"
-    head = f"leader {graph.leader_name}, total cost {float(graph.total_cost):.3f}"
-    return control_graph_to_json(graph), head + "\n\n" + markdown_table(
-        EDGE_COLUMNS, edge_rows(graph)
-    )
-
-
-def same_graph(result: CalibrationResult) -> bool | None:
-    """Whether both scenarios choose the same leader and edges (``None``: one has no graph)."""
-    hand, calibrated = _graph(result.original)[0], _graph(result.scenario)[0]
-    if hand is None or calibrated is None:
-        return None
-    return _chosen(hand) == _chosen(calibrated)
-
-
-def _chosen(graph: dict[str, Any]) -> tuple[str, list[tuple[str, str, str]]]:
-    """The leader and the ``(follower, target, sensor)`` edges of a graph's JSON."""
-    edges = [(e["follower"], e["target"], e["sensor"]) for e in graph["control_graph"]]
-    return graph["leader"], edges
-
-
 _SAME = (
     "Both scenarios choose the same control graph (the same leader and edges), so their "
     "episodes can differ only by the remaining difference between the two worlds (above); "
@@ -104,39 +86,6 @@ def _cost(value: Any) -> str:
 
 def _sensor(scenario: Scenario, robot_type: str, name: str) -> Sensor:
     return next(s for s in scenario.robot_types[robot_type].sensors if s.name == name)
-
-
-SPREAD_HINT = 0.3
-"""Nats: a row whose :func:`within_row` variation exceeds this is flagged in the report."""
-
-
-def within_row(measurement: SensorMeasurement, fit: SensorFit) -> dict[str, FloatArray]:
-    """Per attribute and row, how much detection varies inside the row's bracket, nats.
-
-    The residuals of ``-ln p`` are averaged per sample point of the attribute
-    (over every other attribute and colour); a row's value is the RMS of its
-    points' averages: 0 when detection is the same everywhere in the bracket,
-    large when it changes along it (a fade inside one distance row), which
-    one cost per row cannot express. NaN for a row without cells.
-    """
-    cells, detected, frames = measurement.cells()
-    residuals = -np.log(corrected_rate(detected, frames)) - fit.predict(cells)
-    grid = np.indices(measurement.rates.shape).reshape(4, -1).T
-    kept = ~np.isnan(measurement.rates.reshape(-1))
-    out = {}
-    for axis, attribute in enumerate(ATTRIBUTES, start=1):
-        rows = np.asarray(measurement.rows[attribute], dtype=np.intp)
-        point = grid[kept, axis]
-        sums = np.bincount(point, residuals, minlength=rows.size)
-        counts = np.bincount(point, minlength=rows.size)
-        means = np.divide(sums, counts, out=np.zeros(rows.size), where=counts > 0)
-        size = fit.factor(attribute).size
-        squares = np.bincount(rows, np.where(counts > 0, means**2, 0.0), minlength=size)
-        used = np.bincount(rows, counts > 0, minlength=size)
-        value = np.full(size, np.nan)
-        np.divide(squares, used, out=value, where=used > 0)
-        out[attribute] = np.sqrt(value)
-    return out
 
 
 def _spread(value: float) -> Any:
@@ -282,7 +231,7 @@ def report_markdown(result: CalibrationResult, comparison: Comparison | None) ->
     if same_graph(result):
         lines += [_SAME, ""]
     for title, scenario in (("hand-made", result.original), ("calibrated", result.scenario)):
-        lines += [f"## Control graph, {title}", "", _graph(scenario)[1], ""]
+        lines += [f"## Control graph, {title}", "", control_graph_json(scenario)[1], ""]
     lines += [
         "## Tables",
         "",
@@ -344,8 +293,8 @@ def report_json(result: CalibrationResult, comparison: Comparison | None) -> dic
         "seed": result.seed,
         "mapping": MAPPING,
         "control_graphs": {
-            "hand_made": _graph(result.original)[0],
-            "calibrated": _graph(result.scenario)[0],
+            "hand_made": control_graph_json(result.original)[0],
+            "calibrated": control_graph_json(result.scenario)[0],
         },
         "fits": [
             {
@@ -374,3 +323,27 @@ def report_json(result: CalibrationResult, comparison: Comparison | None) -> dic
         }
     ready: dict[str, Any] = json_ready(data)
     return ready
+
+
+def write_report(
+    result: CalibrationResult,
+    comparison: Comparison | None,
+    path: str | Path,
+    field: str = "report",
+) -> tuple[Path, Path]:
+    """Write the Markdown report to ``path`` and its data as JSON beside it (``.json``).
+
+    Both are written whole or not at all (:func:`~formation_env.files.new_file`).
+
+    Returns:
+        The two paths written.
+
+    Raises:
+        ScenarioError: A path cannot be written (field ``field``).
+    """
+    markdown, data = Path(path), Path(path).with_suffix(".json")
+    text = json.dumps(report_json(result, comparison), indent=2, allow_nan=False) + "\n"
+    with new_file(markdown, field) as report_file, new_file(data, field) as data_file:
+        report_file.write_text(report_markdown(result, comparison), encoding="utf-8")
+        data_file.write_text(text, encoding="utf-8")
+    return markdown, data

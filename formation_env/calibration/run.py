@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from formation_env.arguments import check_seed, check_whole
@@ -22,6 +23,7 @@ from formation_env.calibration.tables import Key, calibrated_scenario, kept_rows
 from formation_env.envs.options import EnvOptions, resolve_options
 from formation_env.errors import ScenarioError
 from formation_env.scenario import ATTRIBUTES, Scenario
+from formation_env.scenario_io import resolve_scenario
 from formation_env.world.noise import noise_model
 
 __all__ = ["CalibrationResult", "calibrate", "world_options"]
@@ -82,7 +84,7 @@ def _check_world(scenario: Scenario, options: EnvOptions) -> None:
 
 
 def calibrate(
-    scenario: Scenario,
+    scenario: Scenario | str | Path,
     noise: str = "default",
     *,
     frames: int = 200,
@@ -99,7 +101,7 @@ def calibrate(
     weights are 1.
 
     Args:
-        scenario: The hand-made scenario.
+        scenario: The hand-made scenario (or a preset name or scenario file).
         noise: The detection-noise model of the world
             (:data:`~formation_env.world.noise.NOISE_MODELS`).
         frames: Frames per grid cell (a whole number >= 1).
@@ -125,6 +127,8 @@ def calibrate(
     check_whole(frames, "frames")
     check_whole(points, "points")
     check_seed(seed)
+    if not isinstance(scenario, Scenario):
+        scenario = resolve_scenario(scenario)
     options = world_options(scenario, noise) if world is None else world
     if world is not None:
         _check_world(scenario, world)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
@@ -62,7 +61,7 @@ def _checked(args: argparse.Namespace) -> dict[str, Any]:
 
 def _calibrate(args: argparse.Namespace) -> int:
     from formation_env.calibration import calibrate, compare_scenarios
-    from formation_env.calibration.report import report_json, report_markdown
+    from formation_env.calibration.report import write_report
     from formation_env.scenario_io import save_scenario
 
     checked = _checked(args)
@@ -83,17 +82,11 @@ def _calibrate(args: argparse.Namespace) -> int:
             workers=args.workers,
             progress=progress(args),
         )
-    out, report = checked["out"], checked["report"]
-    data = json.dumps(report_json(result, comparison), indent=2, allow_nan=False) + "\n"
-    with (
-        new_file(out, "--out") as scenario_file,
-        new_file(report, "--report") as report_file,
-        new_file(report.with_suffix(".json"), "--report") as json_file,
-    ):
+    out = checked["out"]
+    with new_file(out, "--out") as scenario_file:
         save_scenario(result.scenario, scenario_file)
-        report_file.write_text(report_markdown(result, comparison), encoding="utf-8")
-        json_file.write_text(data, encoding="utf-8")
-    print(f"wrote {out} (report: {report}, data: {report.with_suffix('.json')})")
+        report, data = write_report(result, comparison, checked["report"], "--report")
+    print(f"wrote {out} (report: {report}, data: {data})")
     for row in comparison.rows if comparison else ():
         change = f"calibrated - hand-made {row.difference:+.3g}"
         print(f"{row.course}: {row.metric} {row.verdict} ({change})")
