@@ -24,8 +24,9 @@ correction and the rounding move a log rate by at most about 1 / (n p), below
 1e-4 for the smallest p, exp(-8), of these tables)."""
 
 NOISY_SIGMAS = 4.0
-"""With binomial counts, a fitted sum is within this many standard errors of one cell's
-log rate, ``sqrt((1 - p) / (n p))``, of the true sum (the fit pools cells, so it does better)."""
+"""With binomial counts, every fitted sum is within this many times the largest standard
+error of one cell's log rate, ``sqrt((1 - p) / (n p))`` at the lowest ``p``, of the true
+sum (the fit pools cells, and an error in one row moves the others' through the fit)."""
 
 costs = st.lists(st.floats(0.0, 2.0), min_size=1, max_size=3)
 
@@ -71,7 +72,7 @@ def test_binomial_counts_give_back_row_sums_within_noise(d, f, p, m, seed):
     fit = fit_sensor(cells, detected, n, [len(t) for t in tables])
     rate = np.exp(-truth)
     error = np.sqrt((1 - rate) / (n * rate))
-    assert (np.abs(fit.predict(cells) - truth) <= NOISY_SIGMAS * error + 1e-3).all()
+    assert np.abs(fit.predict(cells) - truth).max() <= NOISY_SIGMAS * error.max() + 1e-3
     _check_convention(fit)
 
 

@@ -170,3 +170,25 @@ def test_calibrate_takes_a_preset_name_or_file(tmp_path):
     by_name = calibrate("aibo-diamond", frames=10, points=1, probe=sure)
     by_file = calibrate(path, frames=10, points=1, probe=sure)
     assert by_name.scenario == by_file.scenario and by_name.original == preset("aibo-diamond")
+
+
+def test_a_colour_the_sensor_cannot_see_stays_unseeable():
+    hand = preset("aibo-diamond")
+    head = hand.robot_types["aibo"].sensors[0]
+    blind = Sensor(head.name, head.distance, head.field_of_view, head.pan, {"pink": "inf"})
+    robots = [
+        r.__class__(r.name, r.type, r.position, c)
+        for r, c in zip(hand.robots, team_markers(hand), strict=True)
+    ]
+    scenario = hand.with_changes(
+        robot_types={"aibo": hand.robot_types["aibo"].__class__(sensors=(blind,), radius=150)},
+        formation=robots,
+    )
+
+    def probe(options, observer, name, target, distances, angles, pans, *, frames, seed):
+        rate = 0.0 if target == "Ubu" else 1.0  # Ubu is pink
+        return np.full((len(distances), len(angles), len(pans)), rate)
+
+    result = calibrate(scenario, frames=50, points=1, probe=probe)
+    costs = result.scenario.robot_types["aibo"].sensors[0].marker_costs
+    assert costs["pink"] == Decimal("inf") and costs["yellow"] == 0

@@ -68,7 +68,8 @@ _CONVENTIONS = (
     "- attribute_weights are written as 1: with every cost in nats a weight times a cost "
     "cannot be told apart from the cost, so weights have nothing to fit.",
     "- Every robot's world colour is written as its `marker`, so that the fitted marker "
-    "costs apply to it.",
+    "costs apply to it. A colour a sensor had at `inf` (never detected) stays `inf`, as do "
+    "`inf` rows and rows of unbounded range, which are not probed.",
 )
 
 

@@ -4,7 +4,8 @@ Calibration refits the costs, never the brackets: each row keeps its range
 (the hand-made interval), and gets the fitted cost rounded to 3 decimal places
 as an exact decimal (``0.105``). A row without a fit (not probed, or every
 sample point of it unseeable) keeps its hand-made cost. The marker costs of a
-sensor are the fitted colour costs; every robot's world colour is written as
+sensor are the fitted colour costs (a colour it had at ``inf`` stays ``inf``:
+the world never detects it either); every robot's world colour is written as
 its ``marker`` so that those costs apply to it. The attribute weights are
 written as 1: with costs in one unit (nats), a weight times a cost cannot be
 told apart from the cost itself, so the weights carry nothing to fit.
@@ -63,7 +64,8 @@ def _sensor(sensor: Sensor, fit: SensorFit, measurement: SensorMeasurement) -> S
     tables = {a: _table(getattr(sensor, a), fit.factor(a)) for a in ATTRIBUTES}
     markers = dict(sensor.marker_costs)
     for colour, cost in zip(measurement.colours, fit.marker, strict=True):
-        if not math.isnan(cost):
+        # A colour the hand-made table says this sensor cannot see stays unseeable.
+        if not math.isnan(cost) and markers.get(colour, Decimal(0)).is_finite():
             markers[colour] = exact_cost(float(cost))
     return Sensor(sensor.name, **tables, marker_costs=markers)
 
