@@ -40,6 +40,7 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
         [
             "formation_env/graphs/labels.py",
             "formation_env/graphs/control.py",
+            "formation_env/graphs/control_types.py",
             "formation_env/graphs/leader.py",
             "formation_env/graphs/switching.py",
             "formation_env/graphs/multigraph.py",
@@ -49,8 +50,10 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
     "protocol": (
         [
             "formation_env/baselines/robot_protocol.py",
+            "formation_env/baselines/robot_switch.py",
             "formation_env/baselines/protocol_team.py",
             "formation_env/baselines/protocol.py",
+            "formation_env/baselines/protocol_variants.py",
         ],
         [
             "tests/baselines/test_protocol.py",

@@ -22,6 +22,10 @@ Subcommands:
 * ``compare --policies static,dynamic,random,nearest,models/X [--scenario]
   [--trials 15] [--out results/compare]``: learned against scripted
   reassignment on held-out seeds, with the evaluation's statistics.
+* ``tasks [--json]``: the reassignment task suite; ``leaderboard --tasks all
+  --policies static,dynamic,nearest,models/X [--trials 30] [--out
+  results/leaderboard]``: every policy on every task, against the task's best
+  scripted policy.
 * ``calibrate --scenario aibo-diamond --out calibrated.yaml [--noise NAME] [--frames 200]
   [--trials 10] [--report PATH]``: fit the sensor tables to the world's detection rates
   (cost = -ln p), write the calibrated scenario and a report comparing both control graphs.
