@@ -6,7 +6,13 @@ import math
 
 import pytest
 
-from formation_env.calibration.compare import METRICS, ComparisonRow, _verdict, compare_scenarios
+from formation_env.calibration.compare import (
+    METRICS,
+    ComparisonRow,
+    _verdict,
+    compare_scenarios,
+    same_world,
+)
 from formation_env.errors import ScenarioError
 from formation_env.presets import preset
 
@@ -44,3 +50,44 @@ def test_one_trial_cannot_be_compared():
     scenario = preset("aibo-diamond")
     with pytest.raises(ScenarioError, match="trials"):
         compare_scenarios(scenario, scenario, trials=1)
+
+
+def _with_marker_costs(costs):
+    import dataclasses
+    from decimal import Decimal
+
+    from formation_env.envs.options import team_markers
+
+    hand = preset("aibo-diamond")
+    head = hand.robot_types["aibo"].sensors[0]
+    sensor = dataclasses.replace(head, marker_costs={k: Decimal(v) for k, v in costs.items()})
+    aibo = dataclasses.replace(hand.robot_types["aibo"], sensors=(sensor,))
+    robots = tuple(
+        dataclasses.replace(r, marker=c)
+        for r, c in zip(hand.robots, team_markers(hand), strict=True)
+    )
+    return hand, hand.with_changes(robot_types={"aibo": aibo}, formation=robots)
+
+
+def test_marker_costs_that_carry_the_visibility_run_in_the_measured_world():
+    # The default model's palette: pink 0.88, yellow 0.96, sky blue 0.8, orange 1.
+    costs = {"orange": "0", "pink": "0.128", "yellow": "0.041", "sky blue": "0.223"}
+    hand, calibrated = _with_marker_costs(costs)
+    world = same_world(hand, calibrated, "default")
+    assert world.mismatch < 1e-9
+    # 0.128 is a little more than -ln 0.88 = 0.12783: both sides lose that 0.0002 nats.
+    assert world.shift < 1e-3
+    assert dict(world.hand_made.marker_visibility) == pytest.approx(
+        {"orange": 1.0, "pink": 0.88, "yellow": 0.96, "sky blue": 0.8}, abs=1e-3
+    )
+    # The calibrated side sees each colour through its marker costs, not twice.
+    assert min(world.calibrated.marker_visibility.values()) > 0.998
+
+
+def test_a_marker_cost_beyond_the_measured_loss_lowers_both_sides_alike():
+    hand, calibrated = _with_marker_costs({"orange": "0.1"})
+    world = same_world(hand, calibrated, "blob-bursts")
+    assert world.mismatch < 1e-9
+    assert world.shift == pytest.approx(0.1)
+    assert world.hand_made.marker_visibility["orange"] == pytest.approx(math.exp(-0.1))
+    assert world.calibrated.marker_visibility["orange"] == 1.0
