@@ -49,6 +49,9 @@ def test_calibrate_writes_a_scenario_that_loads_and_a_report(capsys, tmp_path):
     assert {r["verdict"] for r in data["comparison"]["rows"]} <= {
         "better", "worse", "no detectable difference",
     }  # fmt: skip
+    measured = data["measurements"][0]
+    assert (measured["type"], measured["sensor"], measured["frames"]) == ("aibo", "head", 20)
+    assert len(measured["rates"]) == len(measured["colours"]) == 4
     assert "straight-6m: connected_pct" in stdout
     assert sorted(p.name for p in out.parent.iterdir()) == [
         "diamond-calibrated-report.json", "diamond-calibrated-report.md",

@@ -312,6 +312,20 @@ def report_json(result: CalibrationResult, comparison: Comparison | None) -> dic
             for (t, s), fit in result.fits.items()
         ],
         "kept": [list(k) for k in result.kept],
+        "measurements": [
+            {
+                "type": m.robot_type,
+                "sensor": m.sensor,
+                "colours": m.colours,
+                "observers": m.observers,
+                "targets": m.targets,
+                "values": m.values,
+                "rows": m.rows,
+                "frames": m.frames,
+                "rates": m.rates.tolist(),
+            }
+            for m in result.measurements
+        ],
         "same_control_graph": same_graph(result),
     }
     if comparison is not None:
