@@ -118,6 +118,7 @@ class TeamBatch:
         self.n = n = len(self.names)
         dyn = options.dynamics
         self.radii: FloatArray = self.graphs.radii
+        self.can_reverse = np.array(options.can_reverse, dtype=np.bool_)
         self.max_speed = np.array([dyn[i].max_speed for i in range(n)])
         self.max_turn = np.array([dyn[i].max_turn_rate for i in range(n)])
         self.max_pan_rate = np.array([dyn[i].max_pan_rate for i in range(n)])
@@ -194,6 +195,7 @@ class TeamBatch:
                 obstacles=opts.course.obstacles,
                 arena=self.arena,
                 dt=opts.dt,
+                reverse=self.can_reverse,
             )
             if self._built:
                 self.world.replace(t, world)
