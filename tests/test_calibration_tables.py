@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from decimal import Decimal
 
@@ -192,3 +193,38 @@ def test_a_colour_the_sensor_cannot_see_stays_unseeable():
     result = calibrate(scenario, frames=50, points=1, probe=probe)
     costs = result.scenario.robot_types["aibo"].sensors[0].marker_costs
     assert costs["pink"] == Decimal("inf") and costs["yellow"] == 0
+
+
+def test_split_cuts_every_finite_distance_row_into_equal_rows_that_tile_it():
+    from formation_env.calibration.tables import split_distance_rows
+
+    scenario = preset("aibo-diamond")
+    assert split_distance_rows(scenario, 1) is scenario
+    cut = split_distance_rows(scenario, 4)
+    for name, robot_type in scenario.robot_types.items():
+        for before, after in zip(robot_type.sensors, cut.robot_types[name].sensors, strict=True):
+            assert after.field_of_view == before.field_of_view and after.pan == before.pan
+            finite = [e for e in before.distance.entries if e.range.is_finite]
+            assert len(after.distance.entries) == len(before.distance.entries) + 3 * len(finite)
+            for row in finite:
+                pieces = [e for e in after.distance.entries if e.range.lo in row.range]
+                assert len(pieces) == 4 and all(p.cost == row.cost for p in pieces)
+                assert pieces[0].range.lo == row.range.lo and pieces[-1].range.hi == row.range.hi
+                assert pieces[0].range.lo_closed == row.range.lo_closed
+                assert pieces[-1].range.hi_closed == row.range.hi_closed
+                for a, b in itertools.pairwise(pieces):
+                    assert a.range.hi == b.range.lo and not a.range.hi_closed and b.range.lo_closed
+                # every value of the row lies in exactly one piece
+                for x in np.linspace(float(row.range.lo), float(row.range.hi), 41):
+                    value = Decimal(str(round(x, 6)))
+                    inside = sum(value in p.range for p in pieces)
+                    assert inside == (1 if value in row.range else 0)
+
+
+def test_split_rows_reach_a_fade_inside_a_wide_row():
+    result = calibrate(preset("aibo-diamond"), "blob-bursts", frames=100, points=2, split=4)
+    rows = result.scenario.robot_types["aibo"].sensors[0].distance.entries
+    assert len(rows) == 4
+    costs = [float(e.cost) for e in rows]
+    assert costs[0] < costs[2] < costs[3]  # blob-bursts fades past 0.6 m
+    assert result.original == preset("aibo-diamond")

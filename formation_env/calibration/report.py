@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +29,7 @@ from formation_env.evaluation.report import markdown_table
 from formation_env.files import new_file
 from formation_env.intervals import format_decimal
 from formation_env.jsonable import json_ready
-from formation_env.scenario import ATTRIBUTES, Scenario, Sensor
+from formation_env.scenario import ATTRIBUTES, CostEntry, Scenario, Sensor
 
 __all__ = [
     "MAPPING",
@@ -95,6 +96,21 @@ def _spread(value: float) -> Any:
     return f"{value:.3g} (varies)" if value > SPREAD_HINT else value
 
 
+def _hand_rows(
+    hand: Sequence[CostEntry], new: Sequence[CostEntry]
+) -> list[tuple[CostEntry, CostEntry]]:
+    """Each calibrated row with the hand-made row it came from (a cut row: the one holding it)."""
+    if len(hand) == len(new):
+        return list(zip(hand, new, strict=True))
+    pairs = []
+    for b in new:
+        inside = b.range.lo if b.range.lo.is_finite() else b.range.hi
+        if b.range.is_finite:
+            inside = (b.range.lo + b.range.hi) / 2
+        pairs.append((next(a for a in hand if inside in a.range), b))
+    return pairs
+
+
 def _table_rows(result: CalibrationResult) -> list[list[Any]]:
     rows: list[list[Any]] = []
     for m in result.measurements:
@@ -103,13 +119,11 @@ def _table_rows(result: CalibrationResult) -> list[list[Any]]:
         hand = _sensor(result.original, m.robot_type, m.sensor)
         new = _sensor(result.scenario, m.robot_type, m.sensor)
         for attribute in ATTRIBUTES:
-            pairs = zip(
-                getattr(hand, attribute).entries, getattr(new, attribute).entries, strict=True
-            )
+            pairs = _hand_rows(getattr(hand, attribute).entries, getattr(new, attribute).entries)
             for r, (a, b) in enumerate(pairs):
                 fitted = not math.isnan(float(fit.factor(attribute)[r]))
                 rows.append(
-                    [m.robot_type, m.sensor, attribute, str(a.range), _cost(a.cost), _cost(b.cost),
+                    [m.robot_type, m.sensor, attribute, str(b.range), _cost(a.cost), _cost(b.cost),
                      _spread(float(spread[attribute][r])), "fitted" if fitted else "kept"]
                 )  # fmt: skip
         for colour in m.colours:

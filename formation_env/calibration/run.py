@@ -19,7 +19,12 @@ from typing import Any
 from formation_env.arguments import check_seed, check_whole
 from formation_env.calibration.fit import SensorFit, fit_sensor
 from formation_env.calibration.measure import Probe, SensorMeasurement, measure
-from formation_env.calibration.tables import Key, calibrated_scenario, kept_rows
+from formation_env.calibration.tables import (
+    Key,
+    calibrated_scenario,
+    kept_rows,
+    split_distance_rows,
+)
 from formation_env.envs.options import EnvOptions, resolve_options
 from formation_env.errors import ScenarioError
 from formation_env.scenario import ATTRIBUTES, Scenario
@@ -90,6 +95,7 @@ def calibrate(
     frames: int = 200,
     points: int = 3,
     seed: int = 0,
+    split: int = 1,
     world: EnvOptions | None = None,
     probe: Probe | None = None,
 ) -> CalibrationResult:
@@ -107,6 +113,10 @@ def calibrate(
         frames: Frames per grid cell (a whole number >= 1).
         points: Sample points per row (a whole number >= 1).
         seed: Seed of the first probe call (a whole number >= 0).
+        split: Cut every finite distance row into this many equal rows
+            before measuring (:func:`~formation_env.calibration.tables.split_distance_rows`),
+            so that a fade inside a wide row reaches the costs; 1 keeps the
+            hand-made brackets.
         world: The world to measure instead of ``scenario``'s under
             ``noise`` (e.g. one whose detection model is built from other
             tables); it must have the same robots, types and sensors.
@@ -127,8 +137,11 @@ def calibrate(
     check_whole(frames, "frames")
     check_whole(points, "points")
     check_seed(seed)
+    check_whole(split, "split")
     if not isinstance(scenario, Scenario):
         scenario = resolve_scenario(scenario)
+    original = scenario
+    scenario = split_distance_rows(scenario, split)
     options = world_options(scenario, noise) if world is None else world
     if world is not None:
         _check_world(scenario, world)
@@ -143,10 +156,12 @@ def calibrate(
     label = noise if world is None else "custom"
     description = (
         f"{scenario.name} with costs calibrated to the simulated world (noise {label}, "
-        f"{frames} frames per cell, seed {seed}): cost = -ln(detection probability)."
+        f"{frames} frames per cell, seed {seed}"
+        + (f", distance rows cut in {split}" if split > 1 else "")
+        + "): cost = -ln(detection probability)."
     )
     return CalibrationResult(
-        original=scenario,
+        original=original,
         scenario=calibrated_scenario(scenario, fits, description),
         measurements=tuple(measurements),
         fits={key: fit for key, (fit, _) in fits.items()},

@@ -30,7 +30,7 @@ from formation_env.scenario import (
     SensorTable,
 )
 
-__all__ = ["Key", "calibrated_scenario", "exact_cost", "kept_rows"]
+__all__ = ["Key", "calibrated_scenario", "exact_cost", "kept_rows", "split_distance_rows"]
 
 Key = tuple[str, str]
 """``(robot type, sensor name)``."""
@@ -116,3 +116,43 @@ def kept_rows(
                     if fit is None or math.isnan(float(fit[0].factor(attribute)[r])):
                         kept.append((type_name, sensor.name, attribute, r))
     return kept
+
+
+def split_distance_rows(scenario: Scenario, parts: int) -> Scenario:
+    """``scenario`` with every finite distance row of finite cost cut into ``parts`` equal rows.
+
+    A single hand-made row such as ``[200, 1500]`` mm averages detection over
+    its whole range, so a fade inside it cannot reach the costs; cut into
+    parts, each part gets its own fitted cost. The pieces are ``[lo, m1)``,
+    ``[m1, m2)``, ..., ``[m_{k-1}, hi]`` (the outer ends keep the row's own
+    brackets; inner bounds rounded to 3 decimal places), each with the row's
+    cost until it is fitted. ``parts`` 1 returns ``scenario`` unchanged.
+    """
+    if parts == 1:
+        return scenario
+    types = {}
+    for name, robot_type in scenario.robot_types.items():
+        sensors = []
+        for sensor in robot_type.sensors:
+            rows: list[CostEntry] = []
+            for entry in sensor.distance.entries:
+                r = entry.range
+                if not (r.is_finite and entry.cost.is_finite() and r.hi > r.lo):
+                    rows.append(entry)
+                    continue
+                step = (r.hi - r.lo) / parts
+                bounds = [r.lo, *((r.lo + step * k).quantize(Decimal("0.001")) for k in
+                                  range(1, parts)), r.hi]  # fmt: skip
+                for k in range(parts):
+                    piece = dataclasses.replace(
+                        r,
+                        lo=bounds[k],
+                        hi=bounds[k + 1],
+                        lo_closed=r.lo_closed if k == 0 else True,
+                        hi_closed=r.hi_closed if k == parts - 1 else False,
+                    )
+                    rows.append(CostEntry(piece, entry.cost))
+            table = SensorTable("distance", tuple(rows))
+            sensors.append(dataclasses.replace(sensor, distance=table))
+        types[name] = dataclasses.replace(robot_type, sensors=tuple(sensors))
+    return dataclasses.replace(scenario, robot_types=types)

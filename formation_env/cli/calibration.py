@@ -42,6 +42,7 @@ def _checked(args: argparse.Namespace) -> dict[str, Any]:
     noise_model(args.noise)
     check_whole(args.frames, "--frames")
     check_whole(args.points, "--points")
+    check_whole(args.split, "--split")
     check_whole(args.workers, "--workers")
     check_whole(args.max_cycles, "--max-cycles")
     if args.trials != 0:
@@ -66,7 +67,12 @@ def _calibrate(args: argparse.Namespace) -> int:
 
     checked = _checked(args)
     result = calibrate(
-        checked["scenario"], args.noise, frames=args.frames, points=args.points, seed=args.seed
+        checked["scenario"],
+        args.noise,
+        frames=args.frames,
+        points=args.points,
+        seed=args.seed,
+        split=args.split,
     )
     comparison = None
     if args.trials:
@@ -119,6 +125,12 @@ def add_calibration_commands(sub: Any) -> None:
     )
     calibrate.add_argument("--frames", type=int, default=200, help="frames per grid cell")
     calibrate.add_argument("--points", type=int, default=3, help="sample points per table row")
+    calibrate.add_argument(
+        "--split",
+        type=int,
+        default=1,
+        help="cut every finite distance row into this many equal rows before fitting",
+    )
     calibrate.add_argument(
         "--trials",
         type=int,
