@@ -37,7 +37,10 @@ Options of this module, not of the algorithm: ``n_envs`` (env copies, default
 :class:`~formation_env.learning.batch_vec_env.BatchReassignmentVecEnv`, stepped
 as one batch, unless ``big_loss`` lists several thresholds, which takes
 ``DummyVecEnv`` copies) and ``checkpoint_every`` (save ``checkpoints/model_<steps>_steps.zip``
-every this many timesteps, default ``None``: never). Progress bars need
+every this many timesteps, default ``None``: never), ``eval_every`` (score the
+policy on held-out seeds every this many timesteps and write
+``learning_curve.csv`` and ``learning_curve.png``, :mod:`formation_env.learning.curves`;
+default ``None``: never) with ``eval_episodes`` episodes per point (default 3). Progress bars need
 ``rich`` and ``tqdm``, TensorBoard logs (``tb/``) need ``tensorboard``; without
 them training runs without. Everything is written to a hidden sibling
 directory first and renamed to the model directory at the end.
@@ -115,7 +118,8 @@ def _check_options(cls: type[BaseAlgorithm], options: dict[str, Any]) -> None:
         if known is not None and name not in known:
             raise ScenarioError(
                 name,
-                f"not an option of {cls.__name__} (options: n_envs, checkpoint_every, "
+                f"not an option of {cls.__name__} (options: n_envs, checkpoint_every, eval_every, "
+                "eval_episodes, "
                 f"{', '.join(known)})",
             )
 
@@ -188,10 +192,11 @@ def train_sb3(
             standard error is a terminal).
         log: Given a line to tell the user (the expected duration); ``None``: silent.
         **algo_options: Options of the algorithm over :data:`DEFAULTS`, and
-            ``n_envs`` and ``checkpoint_every``.
+            ``n_envs``, ``checkpoint_every``, ``eval_every`` and ``eval_episodes``.
 
     Returns:
-        ``folder``, holding ``model.zip`` and ``config.json`` (and ``checkpoints/``, ``tb/``).
+        ``folder``, holding ``model.zip`` and ``config.json`` (and ``checkpoints/``,
+        ``tb/``, ``learning_curve.csv`` and ``.png``).
 
     Raises:
         ScenarioError: An unknown algo, a missing ``rl`` extra, an unknown or
@@ -202,6 +207,8 @@ def train_sb3(
     options = dict(algo_options)
     n_envs = _whole("n_envs", options.pop("n_envs", 1)) or 1
     every = _whole("checkpoint_every", options.pop("checkpoint_every", None), optional=True)
+    eval_every = _whole("eval_every", options.pop("eval_every", None), optional=True)
+    eval_episodes = _whole("eval_episodes", options.pop("eval_episodes", 3)) or 3
     _check_options(cls, options)
     check_output(folder, "out", directory=True)
 
@@ -237,6 +244,13 @@ def train_sb3(
                 callbacks.append(
                     _progress_callback(total, disable=None if progress is None else False)
                 )
+            curve = None
+            if eval_every is not None:
+                from formation_env.evaluation.compare import HELD_OUT_SEED
+                from formation_env.learning.curves import curve_callback
+
+                curve = curve_callback(config, eval_every, eval_episodes, HELD_OUT_SEED)
+                callbacks.append(curve)
             callbacks.append(_interrupt_callback())
             try:
                 with kept_interrupts():
@@ -250,6 +264,10 @@ def train_sb3(
                     field = next(iter(options))
                 raise ScenarioError(field, f"training failed with this setting: {first}") from None
             model.save(tmp / "model.zip")
+            if curve is not None:
+                from formation_env.learning.curves import write_curve
+
+                write_curve(curve.rows, tmp)
             done = dataclasses.replace(
                 config,
                 timesteps=int(model.num_timesteps),

@@ -250,3 +250,37 @@ def test_a_saved_model_runs_in_compare(models: dict[str, Path], tmp_path: Path) 
     assert model in report.read_text()
     with pytest.raises(ScenarioError, match="trained on"):
         run_compare_trial(CompareTrial(model, "square-8-mixed", None, 5, 4, max_cycles=50))
+
+
+def test_a_learning_curve_scores_held_out_seeds_during_training(tmp_path: Path) -> None:
+    import csv
+
+    from formation_env.learning.curves import CURVE_COLUMNS, held_out_scores
+
+    env = {**FAST_ENV, "max_cycles": 150}
+    out = train(
+        "maskable-ppo",
+        timesteps=32,
+        out=tmp_path,
+        name="curve",
+        progress=False,
+        env=env,
+        n_steps=16,
+        batch_size=16,
+        eval_every=16,
+        eval_episodes=2,
+    )
+    with (out / "learning_curve.csv").open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert list(rows[0]) == list(CURVE_COLUMNS)
+    assert [float(r["timesteps"]) for r in rows] == [0.0, 16.0, 32.0]
+    assert all(0.0 <= float(r["connected_pct"]) <= 100.0 for r in rows)
+    assert (out / "learning_curve.png").stat().st_size > 0
+    # the last point is the saved model's score on the same held-out seeds
+    policy = load_policy(out)
+    again = held_out_scores(policy.choose, read_config(out), 2, 1_000_000)
+    assert again["connected_pct"] == pytest.approx(float(rows[-1]["connected_pct"]))
+    with pytest.raises(ScenarioError) as info:
+        train("maskable-ppo", timesteps=16, out=tmp_path, name="bad", progress=False,
+              env=env, eval_every=0)  # fmt: skip
+    assert info.value.field == "eval_every"
