@@ -98,9 +98,7 @@ class TeamBatch(BatchViews):
         self.options = options
         self.num_teams = b = int(num_teams)
         colours = team_markers(options.scenario)
-        factors = marker_factors(
-            options.scenario, colours, marker_visibility(options.detection, colours)
-        )
+        factors = marker_factors(options.scenario, marker_visibility(options.detection, colours))
         self.graphs = TeamGraphs(options.scenario, b, factors)
         self.names: tuple[str, ...] = tuple(self.graphs.names)
         self.n = n = len(self.names)

@@ -66,9 +66,7 @@ def cost_of_rate(rate: float) -> float:
     return math.inf if rate <= 0.0 else -math.log(rate)
 
 
-def marker_factors(
-    scenario: Scenario, colours: Sequence[str], visibility: Sequence[float] | FloatArray
-) -> FloatArray:
+def marker_factors(scenario: Scenario, visibility: Sequence[float] | FloatArray) -> FloatArray:
     """Per observer ``i``, sensor ``k`` and target ``j``: the factor of ``j``'s colour, (N, K, N).
 
     ``visibility[j] * exp(-w_marker * marker_costs[m_j])`` with ``m_j`` robot
@@ -78,13 +76,13 @@ def marker_factors(
 
     Args:
         scenario: The scenario (robot types, markers, attribute weights).
-        colours: Each robot's colour in the world, in id order (only for the
-            length; the marker costs read the scenario's markers).
-        visibility: Each robot's visibility as a target, in [0, 1], in id order.
+        visibility: Each robot's visibility as a target, in [0, 1], in id
+            order (:func:`~formation_env.world.sensing.marker_visibility` of
+            the colours the robots carry in the world).
     """
     n = len(scenario.robots)
-    if len(colours) != n or len(visibility) != n:
-        raise ValueError(f"expected {n} colours and visibilities")
+    if len(visibility) != n:
+        raise ValueError(f"expected {n} visibilities, got {len(visibility)}")
     k = max(len(scenario.robot_type(i).sensors) for i in range(n)) if n else 0
     weight = float(scenario.attribute_weights.marker)
     table = np.zeros((n, k, n))

@@ -98,9 +98,7 @@ def detection_rates(
     positions[:, 1, 0] = dd * np.cos(bearing)
     positions[:, 1, 1] = dd * np.sin(bearing)
     colours = team_markers(scenario)
-    visibility = marker_factors(scenario, colours, marker_visibility(options.detection, colours))[
-        i, k, j
-    ]
+    visibility = marker_factors(scenario, marker_visibility(options.detection, colours))[i, k, j]
     factors = np.full((b, 2), visibility)
     if options.detection.from_costs:
         factors[:, 0] *= table_factors(CostTables.of(scenario), i, k, dd, aa, pp)

@@ -112,7 +112,7 @@ def test_marker_visibility_is_keyed_by_colour_and_checked() -> None:
 def test_unmarked_robots_keep_the_palette_colours_and_no_marker_cost() -> None:
     scenario = marked({"orange": "inf"}, (None, None, None, None))
     colours = team_markers(scenario)
-    table = marker_factors(scenario, colours, np.ones(len(colours)))
+    table = marker_factors(scenario, np.ones(len(colours)))
     assert (table == 1.0).all()  # the graph adds no cost to unmarked robots: nor does the world
 
 
