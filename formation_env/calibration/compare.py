@@ -34,14 +34,14 @@ from typing import Any
 import numpy as np
 
 from formation_env.arguments import check_seed, check_whole
-from formation_env.envs.options import resolve_options, team_markers
+from formation_env.calibration.run import world_options
+from formation_env.envs.options import team_markers
 from formation_env.evaluation.stats import holm, mean_ci, mean_difference, welch
 from formation_env.evaluation.trials import Trial, run_trials
 from formation_env.scenario import Scenario
 from formation_env.world.config import DetectionModel
 from formation_env.world.courses import course_names
 from formation_env.world.detection import marker_factors
-from formation_env.world.noise import noise_model
 from formation_env.world.sensing import marker_visibility
 
 __all__ = [
@@ -154,11 +154,11 @@ def same_world(hand_made: Scenario, calibrated: Scenario, noise: str) -> SharedW
     that see the colour, so both sides agree exactly when every sensor's
     calibrated costs differ from the hand-made ones alike (one robot type).
     """
-    base = resolve_options(hand_made, None, None, 1, _noise_options(noise)).detection
+    base = world_options(hand_made, noise).detection
     colours = team_markers(hand_made)
-    measured = marker_factors(hand_made, colours, marker_visibility(base, colours))
-    hand_own = marker_factors(hand_made, colours, np.ones(len(colours)))
-    cal_own = marker_factors(calibrated, colours, np.ones(len(colours)))
+    measured = marker_factors(hand_made, marker_visibility(base, colours))
+    hand_own = marker_factors(hand_made, np.ones(len(colours)))
+    cal_own = marker_factors(calibrated, np.ones(len(colours)))
     n = len(colours)
     pairs = [
         (i, k, j)
@@ -200,11 +200,6 @@ def _gap(a: float, b: float) -> float:
     if math.isclose(a, b, rel_tol=1e-12, abs_tol=0.0):
         return 0.0
     return math.inf if min(a, b) == 0.0 else abs(math.log(a / b))
-
-
-def _noise_options(noise: str) -> dict[str, Any]:
-    detection = noise_model(noise)
-    return {} if detection is None else {"detection": detection}
 
 
 def _verdict(difference: float, p_holm: float, sign: int) -> str:
