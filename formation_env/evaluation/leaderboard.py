@@ -32,6 +32,7 @@ from formation_env.evaluation.stats import holm, mean_ci, welch
 from formation_env.evaluation.summary import summarise, write_csv
 from formation_env.evaluation.trials import check_backend, map_rows
 from formation_env.files import check_output, new_directory
+from formation_env.jsonable import json_ready
 from formation_env.tasks import task, task_names
 
 __all__ = [
@@ -154,7 +155,7 @@ def leaderboard(
             "level": LEVEL,
             "rows": table,
         }
-        text = json.dumps(_jsonable(document), indent=1, allow_nan=False)
+        text = json.dumps(json_ready(document), indent=1, allow_nan=False)
         (work / "leaderboard.json").write_text(text + "\n")
         figure = None
         if figures:
@@ -214,17 +215,6 @@ def _verdict(entry: dict[str, Any], table: list[dict[str, Any]]) -> str:
 
 def _finite_or(value: float, default: float = -math.inf) -> float:
     return value if math.isfinite(value) else default
-
-
-def _jsonable(value: Any) -> Any:
-    """``value`` with NaN and infinite floats as ``None`` (JSON has neither)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    return value
 
 
 def _cell(summary: dict[str, float]) -> str:
