@@ -21,12 +21,41 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from formation_env.envs.options import team_markers
 from formation_env.errors import ResetNeededError, ScenarioError
 from formation_env.graphs.multigraph import MonitoringMultigraph
 from formation_env.graphs.switching import ImpossibleMonitoringTable, Update
 from formation_env.wrappers.features import ROBOT_FEATURES, SLOT_FEATURES, observe, sensor_limits
 
-__all__ = ["DecisionPoints", "as_slot", "big_loss_now"]
+__all__ = ["DecisionPoints", "LossHistory", "as_slot", "big_loss_now"]
+
+
+class LossHistory:
+    """What each robot has seen of each target this episode, kept at decision time only.
+
+    The impossible-monitoring table forgets which losses were whose once an
+    edge is out; these counts do not, and they cost nothing between
+    decisions: a big loss is recorded where the process records it in the
+    table, and a target's time followed when a robot leaves it.
+
+    Attributes:
+        losses: ``(N, N)``: big losses of robot ``v`` on its edges to ``u``.
+        last_loss: ``(N, N)``: env step of the last of them (-1: none).
+        followed: ``(N, N)``: env steps ``v`` followed ``u`` before its
+            current edge (the current run is ``steps - since[v]`` more).
+        since: ``(N,)``: env step at which each robot took its current edge.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.losses = np.zeros((n, n), dtype=np.int64)
+        self.last_loss = np.full((n, n), -1, dtype=np.int64)
+        self.followed = np.zeros((n, n), dtype=np.int64)
+        self.since = np.zeros(n, dtype=np.int64)
+
+    def leave(self, v: int, u: int, step: int) -> None:
+        """Robot ``v`` stops following ``u`` at env step ``step``."""
+        self.followed[v, u] += step - self.since[v]
+        self.since[v] = step
 
 
 class DecisionPoints:
@@ -44,6 +73,7 @@ class DecisionPoints:
 
     env: Any
     infos: dict[str, dict[str, Any]]
+    steps: Any  # env steps so far: an int here, a read-only property of a batched team
     table: ImpossibleMonitoringTable
     current: MonitoringMultigraph
 
@@ -59,6 +89,11 @@ class DecisionPoints:
         self.keep = self.num_slots - 1
         self.observation_size = self.num_slots * len(SLOT_FEATURES) + len(ROBOT_FEATURES)
         self._limits = sensor_limits(scenario, self.n, self.sensors)
+        colours = team_markers(scenario)
+        self.colour_ids: npt.NDArray[np.intp] = np.array(
+            [sorted(set(colours)).index(c) for c in colours], dtype=np.intp
+        )
+        """Each robot's marker colour as an index (robots wearing one colour share it)."""
         self._pending: deque[tuple[int, bool]] | None = None  # None until the first reset
 
     def _new_episode(self) -> None:
@@ -68,6 +103,7 @@ class DecisionPoints:
         self._pending = deque()
         self.decisions = 0
         self.switches = 0
+        self.history = LossHistory(self.n)
 
     @property
     def pending(self) -> deque[tuple[int, bool]]:
@@ -98,6 +134,8 @@ class DecisionPoints:
         k = [s.name for s in self.env.scenario.robot_type(v).sensors].index(sensor)
         self.table = self.table.record_loss(v, u, k)
         self.current = self.table.apply(self.base)
+        self.history.losses[v, u] += 1
+        self.history.last_loss[v, u] = self.steps
 
     # ------------------------------------------------------------------ choices
     def _targets(self) -> list[int]:
@@ -179,6 +217,9 @@ class DecisionPoints:
         edge = self.decode(slot, v)
         if edge is None or self.env.assignment[self.names[v]] == edge:
             return False
+        old = self.env.assignment[self.names[v]]
+        if old is not None:
+            self.history.leave(v, self.names.index(old[0]), self.steps)
         self.env.set_target(self.names[v], edge[0], edge[1])
         self.switches += 1
         return True

@@ -37,6 +37,11 @@ SLOT_FEATURES: tuple[str, ...] = (
     "desired_bearing_cos",  # cosine of it
     "reachable",  # 1 when the target is now within the sensor's range and pan + view
     "is_leader",  # 1 when the target is the leader
+    "target_losses",  # the robot's big losses on edges to this target this episode / 10
+    "colour_losses",  # its big losses on targets wearing this target's colour / 10
+    "since_loss",  # exp(-s / 10 s), s since its last big loss on this target (0: none yet)
+    "followed_min",  # minutes it has followed this target this episode
+    "same_colour",  # 1 when the target wears the colour of the robot's current target
 )
 """Features of each slot, in order (the comments give units)."""
 
@@ -100,6 +105,7 @@ def observe(p: DecisionPoints, robot: int | None = None) -> npt.NDArray[np.float
             row[FEATURE_INDEX["desired_bearing_cos"]] = math.cos(angle)
             row[FEATURE_INDEX["reachable"]] = _reachable(p._limits[v][k], distance[u], bearing[u])
             row[FEATURE_INDEX["is_leader"]] = float(u == leader)
+    _history(p, v, rows, None if current is None else p.names.index(current[0]))
     if current is not None:
         slot = p.slot(current[0], current[1], v)
         rows[slot, FEATURE_INDEX["current"]] = 1.0
@@ -115,6 +121,31 @@ def observe(p: DecisionPoints, robot: int | None = None) -> npt.NDArray[np.float
         ]
     )
     return np.concatenate([rows.ravel(), own]).astype(np.float32)
+
+
+def _history(p: DecisionPoints, v: int, rows: npt.NDArray[np.float64], current: int | None) -> None:
+    """Fill the loss-history columns of ``v``'s slot rows (every sensor's row of a target alike)."""
+    h, dt, now = p.history, p.env.options.dt, int(p.steps)
+    colours = p.colour_ids
+    losses = h.losses[v]
+    per_colour = np.bincount(colours, weights=losses, minlength=int(colours.max()) + 1)
+    followed = h.followed[v].astype(np.float64)
+    if current is not None:
+        followed[current] += now - h.since[v]
+    last = h.last_loss[v]
+    since = np.where(last >= 0, np.exp(-(now - last) * dt / 10.0), 0.0)
+    same = colours == colours[current] if current is not None else np.zeros(p.n, dtype=bool)
+    columns = (
+        ("target_losses", losses / 10.0),
+        ("colour_losses", per_colour[colours] / 10.0),
+        ("since_loss", since),
+        ("followed_min", followed * dt / 60.0),
+        ("same_colour", same.astype(np.float64)),
+    )
+    view = rows[: p.n * p.sensors].reshape(p.n, p.sensors, -1)
+    for name, values in columns:
+        view[:, :, FEATURE_INDEX[name]] = values[:, None]
+        view[v, :, FEATURE_INDEX[name]] = 0.0  # the robot's own slots describe no target
 
 
 def _reachable(limits: Limits | None, distance: float, bearing: float) -> float:

@@ -15,6 +15,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
 from formation_env.errors import ScenarioError
 from formation_env.learning.batch_vec_env import BatchReassignmentVecEnv
+from formation_env.wrappers.features import SLOT_FEATURES
 from formation_env.wrappers.target_reassignment import TargetReassignmentEnv
 
 # Short runs with a decision every 10 steps: several episodes (auto-resets) per test.
@@ -72,7 +73,8 @@ def test_shapes_masks_and_seeds() -> None:
     for _ in range(30):
         masks = env.action_masks()
         # the observation's "legal" column is the mask: no slot is legal but masked
-        table = env._obs[:, : env.process.num_slots * 15].reshape(4, env.process.num_slots, 15)
+        width = len(SLOT_FEATURES)
+        table = env._obs[:, : env.process.num_slots * width].reshape(4, env.process.num_slots, width)
         assert np.array_equal(table[:, :, 0] > 0.5, masks)
         for j, team in enumerate(env.process.teams):
             assert np.array_equal(team.mask(), masks[j])
