@@ -27,12 +27,16 @@ def _tell(line: str) -> None:
 def _train(args: argparse.Namespace) -> int:
     from formation_env.learning import train
 
-    thresholds = whole_numbers(args.big_loss, "--big-loss")
+    given = {"noise": args.noise, "max_cycles": args.max_cycles}
+    if args.big_loss is not None:
+        thresholds = whole_numbers(args.big_loss, "--big-loss")
+        given["big_loss"] = thresholds[0] if len(thresholds) == 1 else thresholds
+    # without a task, the training defaults; with one, the task's own unless given
+    defaults = {} if args.task else {"big_loss": 4, "noise": "blob-bursts", "max_cycles": 3000}
     env = {
-        "big_loss": thresholds[0] if len(thresholds) == 1 else thresholds,
-        "noise": args.noise,
+        **defaults,
+        **{key: value for key, value in given.items() if value is not None},
         "decision_interval": args.decision_interval,
-        "max_cycles": args.max_cycles,
     }
     params = dict(args.param)
     if args.num_envs is not None:
@@ -53,6 +57,7 @@ def _train(args: argparse.Namespace) -> int:
             ray_address=args.ray_address,
             overwrite=args.overwrite,
             log=_tell,
+            task=args.task,
             **params,
         )
     except ScenarioError as error:
@@ -71,6 +76,11 @@ def add_training_commands(sub: Any) -> None:
     train.add_argument("--scenario", default="aibo-diamond", help="preset name or scenario file")
     train.add_argument("--course", help="course name (default: the scenario's)")
     train.add_argument(
+        "--task",
+        help="train on a task of `formation-env tasks`: its scenario, course, markers, faults, "
+        "channel, noise, threshold and episode length (the last three unless given)",
+    )
+    train.add_argument(
         "--timesteps",
         type=int,
         default=50_000,
@@ -85,17 +95,18 @@ def add_training_commands(sub: Any) -> None:
     )
     train.add_argument(
         "--big-loss",
-        default="4",
-        help="lost frames that make a decision; a list such as 4,20,40 draws one per episode",
+        help="lost frames that make a decision; a list such as 4,20,40 draws one per episode "
+        "(default 4, or the task's)",
     )
     train.add_argument(
         "--noise",
-        default="blob-bursts",
         help="detection noise: default, blob-bursts, blob-near, blob-independent, view-edge, "
-        "pan-limited",
+        "pan-limited (default blob-bursts, or the task's)",
     )
     train.add_argument("--decision-interval", type=int, help="also decide every N steps")
-    train.add_argument("--max-cycles", type=int, default=3000, help="env steps per episode")
+    train.add_argument(
+        "--max-cycles", type=int, help="env steps per episode (default 3000, or the task's)"
+    )
     train.add_argument(
         "--num-envs",
         type=int,

@@ -10,6 +10,11 @@ listed), Holm-adjusted over the whole table. A learned policy beats the
 scripted ones on a task when its mean is higher and its adjusted p is below
 the level; the table says so per row.
 
+A model directory containing ``{task}`` names one model per task: on task
+``T`` the policy is that path with ``{task}`` replaced by ``T`` (for the
+models ``formation-env train --task T`` writes), and the table lists it
+under the name given.
+
 Written to ``out`` (replaced when complete): ``trials.csv`` (one row per
 episode), ``leaderboard.json``, ``leaderboard.md`` and, with figures,
 ``leaderboard.png`` (time connected per task and policy).
@@ -73,11 +78,20 @@ class LeaderboardTrial:
     seed: int
 
 
+TASK_FIELD = "{task}"
+"""The part of a model path that stands for each task's name (one model per task)."""
+
+
+def resolve(policy: str, name: str) -> str:
+    """The policy that ``policy`` stands for on task ``name`` (a ``{task}`` path filled in)."""
+    return policy.replace(TASK_FIELD, name)
+
+
 def run_leaderboard_trial(trial: LeaderboardTrial) -> dict[str, Any]:
     """Run one episode of the leaderboard and flatten it into a row (with a ``task`` column)."""
     spec = task(trial.task)
     row = run_policy(
-        trial.policy,
+        resolve(trial.policy, trial.task),
         spec.build_scenario(),
         spec.course,
         trial.seed,
@@ -88,7 +102,7 @@ def run_leaderboard_trial(trial: LeaderboardTrial) -> dict[str, Any]:
         message_loss=spec.message_loss,
         trained_on=spec.scenario,
     )
-    return {"task": trial.task, **row}
+    return {"task": trial.task, **row, "policy": trial.policy}
 
 
 def leaderboard(
@@ -131,7 +145,7 @@ def leaderboard(
         raise ScenarioError("policies", "names no policy")
     if len(set(chosen)) != len(chosen):
         raise ScenarioError("policies", f"names a policy twice: {chosen}")
-    kinds = {p: policy_kind(p) for p in chosen}
+    kinds = {p: _kind(p, names) for p in chosen}
     if all(k == "model" for k in kinds.values()):
         raise ScenarioError("policies", "names no scripted policy or chooser to compare with")
     check_whole(trials, "trials", minimum=2)
@@ -162,6 +176,16 @@ def leaderboard(
             figure = _figure(rows, work / "leaderboard.png")
         (work / "leaderboard.md").write_text(_markdown(table, names, chosen, trials, seed, figure))
     return root / "leaderboard.md"
+
+
+def _kind(policy: str, names: Sequence[str]) -> str:
+    """:func:`~formation_env.evaluation.compare.policy_kind`, for every task a template names."""
+    if TASK_FIELD not in policy:
+        return policy_kind(policy)
+    for name in names:
+        if policy_kind(resolve(policy, name)) != "model":
+            raise ScenarioError("policies", f"{policy!r} names no model directory for task {name}")
+    return "model"
 
 
 def _table(

@@ -82,6 +82,9 @@ class TrainConfig:
         timesteps: Decisions (env steps of the wrapper) trained on.
         seed: Training seed.
         train_time_s: Wall-clock training time, s.
+        task: A task of :data:`formation_env.tasks.TASKS` trained on (its
+            markers, faults and channel apply; ``scenario`` and ``course``
+            are its own), or ``None``.
     """
 
     algo: str
@@ -91,6 +94,21 @@ class TrainConfig:
     timesteps: int = 0
     seed: int = 0
     train_time_s: float = 0.0
+    task: str | None = None
+
+    def process_args(self) -> tuple[Any, str | None, dict[str, Any]]:
+        """Scenario, course and keyword options that build this config's reassignment process.
+
+        Without a task, the scenario name, the course and :attr:`env`; with
+        one, the task's scenario (with its markers), its course, and
+        :attr:`env` plus the task's faults and channel.
+        """
+        if self.task is None:
+            return self.scenario, self.course, dict(self.env)
+        from formation_env.tasks import task
+
+        spec = task(self.task)
+        return spec.build_scenario(), spec.course, {**self.env, **spec.env_options()}
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-ready dict."""
@@ -102,6 +120,7 @@ class TrainConfig:
             "timesteps": self.timesteps,
             "seed": self.seed,
             "train_time_s": self.train_time_s,
+            "task": self.task,
         }
 
 
@@ -160,6 +179,7 @@ def train(
     ray_address: str | None = None,
     overwrite: bool = False,
     log: Callable[[str], None] | None = None,
+    task: str | None = None,
     **algo_options: Any,
 ) -> Path:
     """Train ``algo`` and write its model directory ``out/<name>``.
@@ -181,6 +201,11 @@ def train(
         ray_address: ``rllib-ppo`` only: a Ray cluster to join.
         overwrite: Replace an existing model directory (else it is an error).
         log: Given a line to tell the user (the expected duration); ``None``: silent.
+        task: Train on this task of :data:`formation_env.tasks.TASKS`: its
+            scenario, course, markers, faults, channel, noise, big-loss
+            threshold and episode length (``env`` may still override the
+            last three); ``scenario`` and ``course`` must then be left as
+            they are.
         **algo_options: Passed to the algorithm (e.g. ``n_steps``, ``learning_rate``).
 
     Returns:
@@ -198,14 +223,16 @@ def train(
     if name is not None and (not name or Path(name).name != name or name in (".", "..")):
         raise ScenarioError("name", f"expected a directory name without '/', got {name!r}")
     settings = {**DEFAULT_ENV, **(env or {})}
-    folder = check_output(
-        Path(out) / (name or f"{algo}-{Path(str(scenario)).stem}-{seed}"), "out", directory=True
-    )
+    stem = Path(str(scenario)).stem
+    if task is not None:
+        scenario, course, settings = _task_settings(task, scenario, course, env)
+        stem = task
+    folder = check_output(Path(out) / (name or f"{algo}-{stem}-{seed}"), "out", directory=True)
     if folder.exists() and not overwrite:
         raise ScenarioError(
             "out", f"{folder} exists; pass overwrite=True (--overwrite) to replace it"
         )
-    config = TrainConfig(algo, str(scenario), course, settings, timesteps, seed)
+    config = TrainConfig(algo, str(scenario), course, settings, timesteps, seed, task=task)
     if algo == "rllib-ppo":
         from formation_env.learning.rllib import train_rllib
 
@@ -215,6 +242,30 @@ def train(
     from formation_env.learning.sb3 import train_sb3
 
     return train_sb3(config, folder, progress=progress, log=log, **algo_options)
+
+
+def _task_settings(
+    name: str, scenario: str, course: str | None, env: Mapping[str, Any] | None
+) -> tuple[str, str | None, dict[str, Any]]:
+    """The scenario, course and process settings of training on task ``name``.
+
+    Raises:
+        ScenarioError: An unknown task (field ``task``), or a scenario or
+            course other than the task's (field ``scenario``/``course``).
+    """
+    from formation_env.tasks import TASKS
+
+    if name not in TASKS:
+        raise ScenarioError("task", f"expected one of {', '.join(TASKS)}, got {name!r}")
+    spec = TASKS[name]
+    if str(scenario) not in ("aibo-diamond", spec.scenario):
+        raise ScenarioError(
+            "scenario", f"task {name} is on {spec.scenario}; leave the scenario out"
+        )
+    if course is not None and course != spec.course:
+        raise ScenarioError("course", f"task {name} is on {spec.course}; leave the course out")
+    own = {"big_loss": spec.big_loss, "noise": spec.noise, "max_cycles": spec.max_cycles}
+    return spec.scenario, spec.course, {**DEFAULT_ENV, **own, **(env or {})}
 
 
 def load_policy(path: str | Path) -> LearnedPolicy:

@@ -48,11 +48,12 @@ def held_out_scores(
 
     Episode ``k`` has seed ``seed + k``; ``choose`` picks every decision's
     slot from its observation and mask, under the reassignment process of
-    ``config`` (scenario, course and env options).
+    ``config`` (scenario, course, env options and task).
     """
     from formation_env.wrappers.reassignment import Reassignment
 
-    process = Reassignment(config.scenario, config.course, **dict(config.env))
+    scenario, course, options = config.process_args()
+    process = Reassignment(scenario, course, **options)
     connected, formation, returns = [], [], []
     for k in range(episodes):
         total = process.reset(seed + k)

@@ -142,17 +142,16 @@ def _make_env(config: TrainConfig, n_envs: int) -> Any:
         TargetReassignmentEnv,
     )
 
+    scenario, course, options = config.process_args()
     if config.algo == "maskable-ppo":
         big_loss = config.env.get("big_loss")
         if n_envs > 1 and (isinstance(big_loss, int) or len(set(big_loss or ())) <= 1):
             from formation_env.learning.batch_vec_env import BatchReassignmentVecEnv
 
-            return VecMonitor(
-                BatchReassignmentVecEnv(n_envs, config.scenario, config.course, **config.env)
-            )
+            return VecMonitor(BatchReassignmentVecEnv(n_envs, scenario, course, **options))
 
         def make() -> Any:
-            return Monitor(TargetReassignmentEnv(config.scenario, config.course, **config.env))
+            return Monitor(TargetReassignmentEnv(scenario, course, **options))
 
         return DummyVecEnv([make for _ in range(n_envs)])
     from formation_env.learning.vec_env import ParallelVecEnv
@@ -160,9 +159,7 @@ def _make_env(config: TrainConfig, n_envs: int) -> Any:
     return VecMonitor(
         ParallelVecEnv(
             [
-                ParallelTargetReassignmentEnv(
-                    config.scenario, config.course, invalid_action="keep", **config.env
-                )
+                ParallelTargetReassignmentEnv(scenario, course, invalid_action="keep", **options)
                 for _ in range(n_envs)
             ]
         )
