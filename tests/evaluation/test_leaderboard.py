@@ -180,3 +180,50 @@ def test_the_leaderboard_level_is_strict() -> None:
     assert board.LEVEL == 0.01 and math.isfinite(board.LEVEL)
     with pytest.raises(ScenarioError, match="policies"):
         leaderboard("stuck-pan", [], trials=2)
+
+
+def test_models_trained_per_task_run_on_the_leaderboard(tmp_path, short_tasks: None) -> None:
+    pytest.importorskip("sb3_contrib")
+    from formation_env.learning import read_config, train
+
+    for name in ("stuck-pan", "colour-blind"):
+        folder = train(
+            "maskable-ppo",
+            task=name,
+            timesteps=16,
+            out=tmp_path / "models",
+            name=f"m-{name}",
+            progress=False,
+        )
+        config = read_config(folder)
+        assert config.task == name and config.env["big_loss"] == task(name).big_loss
+        _, course, options = config.process_args()
+        assert course == task(name).course
+        assert [str(f) for f in options["faults"]] == [
+            str(f) for f in task(name).env_options()["faults"]
+        ]
+    colours = team_markers(read_config(tmp_path / "models" / "m-colour-blind").process_args()[0])
+    assert colours[1] == colours[2] == "red"  # the task's markers, not the preset's
+    template = str(tmp_path / "models" / "m-{task}")
+    out = tmp_path / "board"
+    leaderboard("stuck-pan,colour-blind", ["nearest", template], trials=2, out=out, progress=False)
+    document = json.loads((out / "leaderboard.json").read_text())
+    rows = {(r["task"], r["policy"]) for r in document["rows"]}
+    assert rows == {(t, p) for t in ("stuck-pan", "colour-blind") for p in ("nearest", template)}
+    with pytest.raises(ScenarioError, match="policies"):
+        leaderboard("bursty-far", ["nearest", template], trials=2, out=tmp_path / "none")
+    assert not (tmp_path / "none").exists()
+
+
+def test_training_on_a_task_checks_its_arguments(tmp_path) -> None:
+    from formation_env.learning import train
+
+    for kwargs, field in (
+        ({"task": "nope"}, "task"),
+        ({"task": "pillars", "course": "turns"}, "course"),
+        ({"task": "pillars", "scenario": "square-8-mixed"}, "scenario"),
+    ):
+        with pytest.raises(ScenarioError) as info:
+            train("maskable-ppo", timesteps=16, out=tmp_path, progress=False, **kwargs)
+        assert info.value.field == field
+    assert not any(tmp_path.iterdir())

@@ -74,7 +74,9 @@ def test_shapes_masks_and_seeds() -> None:
         masks = env.action_masks()
         # the observation's "legal" column is the mask: no slot is legal but masked
         width = len(SLOT_FEATURES)
-        table = env._obs[:, : env.process.num_slots * width].reshape(4, env.process.num_slots, width)
+        table = env._obs[:, : env.process.num_slots * width].reshape(
+            4, env.process.num_slots, width
+        )
         assert np.array_equal(table[:, :, 0] > 0.5, masks)
         for j, team in enumerate(env.process.teams):
             assert np.array_equal(team.mask(), masks[j])
