@@ -138,8 +138,9 @@ TASKS: dict[str, Task] = {
             "lossy-channel",
             "half the messages are lost on the turns course",
             "The scripted protocols wait for messages that may not come, so a switch costs "
-            "time; a choice that avoids needless switches (keeping a target that will come "
-            "back) is worth more than the nearest one.",
+            "them time. The choosers and a learned policy decide centrally and at once, so the "
+            "loss does not reach them: here they measure what the channel costs the protocols, "
+            "and a learned choice can at best tie with `nearest`.",
             course="turns",
             message_loss=0.5,
         ),
