@@ -8,7 +8,7 @@ import numpy as np
 
 from formation_env.errors import NoLegalControlGraphError, ScenarioError
 from formation_env.graphs.switching import reassign_targets
-from formation_env.wrappers.features import FEATURE_INDEX, SLOT_FEATURES
+from formation_env.wrappers.features import true_geometry
 
 if TYPE_CHECKING:
     from formation_env.wrappers.decisions import DecisionPoints
@@ -36,14 +36,14 @@ def choose(name: str, process: DecisionPoints, rng: np.random.Generator) -> int:
     if name == "random":
         return int(rng.choice(np.flatnonzero(mask)))
     if name == "nearest":
-        obs = process.observation().reshape(-1)[: process.num_slots * len(SLOT_FEATURES)]
-        rows = obs.reshape(process.num_slots, len(SLOT_FEATURES))
         legal = np.flatnonzero(mask[: process.keep])
         if legal.size == 0:
             return process.keep
-        reach = rows[legal, FEATURE_INDEX["reachable"]] > 0.5
+        distance, reachable = true_geometry(process, v)
+        reach = reachable[legal]
         pool = legal[reach] if reach.any() else legal
-        return int(pool[np.argmin(rows[pool, FEATURE_INDEX["distance_m"]])])
+        # float32, as the distances this chooser has always compared (ties break as before)
+        return int(pool[np.argmin(distance[pool].astype(np.float32))])
     if name == "cost":
         try:
             graph = reassign_targets(process.base, process.env.control_graph(), [v], process.table)

@@ -19,7 +19,15 @@ from formation_env.world.sensing import SensorGeometry
 if TYPE_CHECKING:
     from formation_env.wrappers.decisions import DecisionPoints
 
-__all__ = ["FEATURE_INDEX", "ROBOT_FEATURES", "SLOT_FEATURES", "Limits", "observe", "sensor_limits"]
+__all__ = [
+    "FEATURE_INDEX",
+    "ROBOT_FEATURES",
+    "SLOT_FEATURES",
+    "Limits",
+    "observe",
+    "sensor_limits",
+    "true_geometry",
+]
 
 SLOT_FEATURES: tuple[str, ...] = (
     "legal",  # 1 when the slot is an allowed action
@@ -29,13 +37,10 @@ SLOT_FEATURES: tuple[str, ...] = (
     "hops",  # target's hops to the leader + 1
     "current",  # 1 for the robot's current edge
     "table",  # impossible-monitoring entry of the edge, [0, 1]
-    "distance_m",  # true distance to the target now, m
-    "bearing_sin",  # sine of the target's true bearing from the robot's heading now
-    "bearing_cos",  # cosine of it
     "desired_separation_m",  # separation the edge asks for, m
     "desired_bearing_sin",  # sine of the bearing the edge asks for
     "desired_bearing_cos",  # cosine of it
-    "reachable",  # 1 when the target is now within the sensor's range and pan + view
+    "in_reach",  # 1 when the target's place is within the sensor's range and pan + view
     "is_leader",  # 1 when the target is the leader
     "target_losses",  # the robot's big losses on edges to this target this episode / 10
     "colour_losses",  # its big losses on targets wearing this target's colour / 10
@@ -43,7 +48,13 @@ SLOT_FEATURES: tuple[str, ...] = (
     "followed_min",  # minutes it has followed this target this episode
     "same_colour",  # 1 when the target wears the colour of the robot's current target
 )
-"""Features of each slot, in order (the comments give units)."""
+"""Features of each slot, in order (the comments give units).
+
+No feature reads where the robots truly are: the geometry is the formation's
+(the places a robot is given, seen from its own place facing the formation's
+heading), and what a robot has seen comes from its own losses. The
+``nearest`` chooser, a scripted heuristic with the simulator's knowledge,
+reads the true geometry through :func:`true_geometry` instead."""
 
 ROBOT_FEATURES: tuple[str, ...] = (
     "frames_lost",  # the deciding robot's current loss run / big-loss threshold
@@ -64,11 +75,6 @@ def observe(p: DecisionPoints, robot: int | None = None) -> npt.NDArray[np.float
     rows = np.zeros((p.num_slots, len(SLOT_FEATURES)))
     legal = p.mask(v)
     rows[:, FEATURE_INDEX["legal"]] = legal
-    state = p.env.state()[:-1].reshape(p.n, -1)
-    xy, cos_h, sin_h = state[:, :2], state[v, 2], state[v, 3]
-    rel = xy - xy[v]
-    distance = np.hypot(rel[:, 0], rel[:, 1])
-    bearing = np.arctan2(rel[:, 1], rel[:, 0]) - math.atan2(sin_h, cos_h)
     g, base = p.current, p.base
     assignment = {a: e for a, e in p.env.assignment.items() if e is not None}
     graph = evaluate_control_graph(g, assignment, p.env.leader)
@@ -95,15 +101,13 @@ def observe(p: DecisionPoints, robot: int | None = None) -> npt.NDArray[np.float
             continue
         want = positions[u] - positions[v]
         angle = math.atan2(want[1], want[0])
+        separation = math.hypot(want[0], want[1])
         for k in range(p.sensors):
             row = rows[u * p.sensors + k]
-            row[FEATURE_INDEX["distance_m"]] = distance[u]
-            row[FEATURE_INDEX["bearing_sin"]] = math.sin(bearing[u])
-            row[FEATURE_INDEX["bearing_cos"]] = math.cos(bearing[u])
-            row[FEATURE_INDEX["desired_separation_m"]] = math.hypot(want[0], want[1])
+            row[FEATURE_INDEX["desired_separation_m"]] = separation
             row[FEATURE_INDEX["desired_bearing_sin"]] = math.sin(angle)
             row[FEATURE_INDEX["desired_bearing_cos"]] = math.cos(angle)
-            row[FEATURE_INDEX["reachable"]] = _reachable(p._limits[v][k], distance[u], bearing[u])
+            row[FEATURE_INDEX["in_reach"]] = _reachable(p._limits[v][k], separation, angle)
             row[FEATURE_INDEX["is_leader"]] = float(u == leader)
     _history(p, v, rows, None if current is None else p.names.index(current[0]))
     if current is not None:
@@ -121,6 +125,30 @@ def observe(p: DecisionPoints, robot: int | None = None) -> npt.NDArray[np.float
         ]
     )
     return np.concatenate([rows.ravel(), own]).astype(np.float32)
+
+
+def true_geometry(
+    p: DecisionPoints, v: int
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
+    """Where ``v``'s targets truly are now: per slot, the distance (m) and whether it is in reach.
+
+    The simulator's knowledge, for scripted heuristics (``nearest``); a
+    learned policy is not given it. The ``keep`` slot gets ``inf`` and ``False``.
+    """
+    state = p.env.state()[:-1].reshape(p.n, -1)
+    xy, cos_h, sin_h = state[:, :2], state[v, 2], state[v, 3]
+    rel = xy - xy[v]
+    distance = np.hypot(rel[:, 0], rel[:, 1])
+    bearing = np.arctan2(rel[:, 1], rel[:, 0]) - math.atan2(sin_h, cos_h)
+    far = np.full(p.num_slots, np.inf)
+    reach = np.zeros(p.num_slots, dtype=bool)
+    for u in range(p.n):
+        if u == v:
+            continue
+        for k in range(p.sensors):
+            far[u * p.sensors + k] = distance[u]
+            reach[u * p.sensors + k] = _reachable(p._limits[v][k], distance[u], bearing[u]) > 0.5
+    return far, reach
 
 
 def _history(p: DecisionPoints, v: int, rows: npt.NDArray[np.float64], current: int | None) -> None:

@@ -16,6 +16,7 @@ from pettingzoo.test import parallel_api_test
 
 from formation_env.errors import NoLegalControlGraphError, ScenarioError
 from formation_env.graphs.control import control_graph
+from formation_env.wrappers.features import true_geometry
 from formation_env.wrappers.reassignment import (
     CHOOSERS,
     ROBOT_FEATURES,
@@ -658,11 +659,15 @@ def test_nearest_picks_the_nearest_legal_slot() -> None:
         if legal.size == 0:
             assert slot == process.keep
             return
-        rows = _rows(process, process.observation())
-        reach = legal[rows[legal, F["reachable"]] > 0.5]
+        _, reachable = true_geometry(process, process.robot)
+        reach = legal[reachable[legal]]
         pool = reach if reach.size else legal
         assert slot in pool
-        assert rows[slot, F["distance_m"]] == rows[pool, F["distance_m"]].min()
+        # the distances from the true state, recomputed here
+        xy = process.env.state()[:-1].reshape(process.n, -1)[:, :2]
+        far = np.hypot(*(xy - xy[process.robot]).T)
+        targets = pool // process.sensors
+        assert far[slot // process.sensors] == pytest.approx(far[targets].min(), abs=1e-6)
         checked += 1
 
     for seed in range(2):
