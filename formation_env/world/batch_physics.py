@@ -203,6 +203,33 @@ class BatchWorld:
         for t in range(len(self._worlds)) if rows is None else rows.tolist():
             self._worlds[t]._steps += 1
 
+    def fused(self, rows: npt.NDArray[np.intp]) -> tuple[Any, ...]:
+        """What :func:`~formation_env.kernels.batch_step.step_core` reads and writes of the worlds.
+
+        The teams ``rows`` step; the pose, speed and turn arrays are replaced
+        by copies first (the kernel writes them in place, where
+        :meth:`advance` makes new ones), so views handed out before stay as
+        they were. Call :meth:`count_steps` after the kernel's steps.
+        """
+        self._positions = self._positions.copy()
+        self._angles = self._angles.copy()
+        self._headings = self._headings.copy()
+        self._speeds = self._speeds.copy()
+        self._turns = self._turns.copy()
+        spaces, set_data, set_num, get_data, get_num = self._addresses[:, rows]
+        return (
+            chipmunk_functions(), spaces, set_data, set_num, get_data, get_num,
+            self._substeps, self._h, self._get_rows, self._set_rows, 1.5 * self._h,
+            self._pa, self._pp, self._pv, self._sv, self._sw, self._speeds, self._turns,
+            self._dv, self._dw, self._max_speed, self._min_speed, self._max_turn,
+            self._positions, self._angles, self._headings,
+        )  # fmt: skip
+
+    def count_steps(self, rows: npt.NDArray[np.intp], steps: int) -> None:
+        """Teams ``rows`` have stepped ``steps`` times outside :meth:`advance` (their clocks)."""
+        for t in rows.tolist():
+            self._worlds[t]._steps += steps
+
     # ------------------------------------------------------------------ state
     @property
     def num_teams(self) -> int:

@@ -33,7 +33,9 @@ import numpy.typing as npt
 
 from formation_env.baselines.batch import BatchRecorder
 from formation_env.baselines.batch_controller import BatchFormationController
+from formation_env.baselines.batch_loop import run_fused
 from formation_env.baselines.messages import ProtocolStats
+from formation_env.core.fused import fusable
 from formation_env.core.observe import observations, states
 from formation_env.core.team import TeamView
 from formation_env.core.teams import TeamBatch
@@ -249,18 +251,25 @@ class BatchReassignment:
         flags = np.zeros(b, dtype=np.int64)
         flagged = np.zeros(b, dtype=np.int64)
         live = np.empty((b, n), dtype=np.bool_)
+        decide = (
+            core.graphs.targets, core._steps, core.leaders.done, big, interval, max_cycles,
+            wc, wf, self.rewards, hit, flags, flagged,
+        )  # fmt: skip
         while running.any():
-            live[:] = running[:, None]
-            actions = controller.act(self._obs, None, live)
-            core._advance(actions.astype(np.float64), running)
-            np.copyto(self._obs, observations(core), where=live[..., None])
-            self.recorder.record(running)
-            m = core.metrics
-            count = scan_decisions(
-                running, m.connected, m.in_distance, m.in_angle, core.graphs.targets,
-                core.sensing.frames_lost, core._steps, core.leaders.done, big, interval, max_cycles,
-                wc, wf, self.rewards, hit, flags, flagged,
-            )  # fmt: skip
+            if fusable(core, running):  # to the next flagged step in one compiled call
+                count = run_fused(core, controller, self.recorder, self._obs, running, decide)
+            else:
+                live[:] = running[:, None]
+                actions = controller.act(self._obs, None, live)
+                core._advance(actions.astype(np.float64), running)
+                np.copyto(self._obs, observations(core), where=live[..., None])
+                self.recorder.record(running)
+                m = core.metrics
+                count = scan_decisions(
+                    running, m.connected, m.in_distance, m.in_angle, core.graphs.targets,
+                    core.sensing.frames_lost, core._steps, core.leaders.done, big, interval,
+                    max_cycles, wc, wf, self.rewards, hit, flags, flagged,
+                )  # fmt: skip
             if count:
                 ended = []
                 for t in flagged[:count].tolist():
