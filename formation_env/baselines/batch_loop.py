@@ -37,10 +37,10 @@ from formation_env.core.observe import _COLUMNS, _PROXIMITY
 from formation_env.envs import layout
 from formation_env.kernels.batch_step import step_core
 from formation_env.kernels.decisions import scan_decisions
-from formation_env.kernels.events import fill_proximity
+from formation_env.kernels.events import proximity_team
 from formation_env.kernels.measures import add_leader_measures
-from formation_env.kernels.metrics import formation_errors, formation_flags
-from formation_env.kernels.steps import fill_observations
+from formation_env.kernels.metrics import errors_team, flags_team
+from formation_env.kernels.steps import observe_team
 
 if TYPE_CHECKING:
     from formation_env.baselines.batch import BatchRecorder
@@ -85,7 +85,7 @@ def run_to_event(
      has_edge, feed, out, commands) = control  # fmt: skip
     drive, world, sensing, events = core
     (static, flags, values, pans, frames_lost, speeds, turns, inbox, last, columns, positions,
-     headings, radii, obstacle_edges, parts, boxes, reach, proximity, fresh) = seen  # fmt: skip
+     headings, radii, obstacle_edges, parts, boxes, reach, proximity) = seen  # fmt: skip
     (leader, target_or_self, follows, offsets, desired, errors, legal, big_loss, distance_tol,
      angle_tol, within, connected) = measure  # fmt: skip
     formation, leader_sums, little, big, team_sums, int_sums, float_sums, scale, slowdown = record
@@ -95,36 +95,34 @@ def run_to_event(
     taken = 0
     while True:
         for b in range(teams):
-            for i in range(n):
-                for k in range(width):
-                    obs64[b, i, k] = obs[b, i, k]
-                for k in range(3):
-                    out[b, i, k] = 0.0
+            if running[b]:
+                for i in range(n):
+                    for k in range(width):
+                        obs64[b, i, k] = obs[b, i, k]
+                    for k in range(3):
+                        out[b, i, k] = 0.0
         act_all(
             obs64, halt, live, fields, law, gains, limits, params, state, track, updates,
             edges, has_edge, feed, out,
         )  # fmt: skip
         for b in range(teams):
-            for i in range(n):
-                for k in range(3):
-                    commands[b, i, k] = np.float64(out[b, i, k])
-        step_core(running, commands, rngs, drive, world, sensing, events)
-        taken += 1
-        fill_observations(
-            static, flags, values, pans, frames_lost, speeds, turns, inbox, last, columns, fresh
-        )
-        fill_proximity(
-            positions, headings, radii, obstacle_edges, parts, boxes, reach, proximity, fresh
-        )
-        for b in range(teams):
             if running[b]:
                 for i in range(n):
-                    for k in range(width):
-                        obs[b, i, k] = fresh[b, i, k]
-        formation_errors(positions, headings, leader, target_or_self, follows, offsets, desired,
-                         errors)  # fmt: skip
-        formation_flags(errors, frames_lost, follows, legal, big_loss, distance_tol, angle_tol,
-                        within, connected)  # fmt: skip
+                    for k in range(3):
+                        commands[b, i, k] = np.float64(out[b, i, k])
+        step_core(running, commands, rngs, drive, world, sensing, events)
+        taken += 1
+        for b in range(teams):
+            if not running[b]:
+                continue
+            observe_team(b, static, flags, values, pans, frames_lost, speeds, turns, inbox,
+                         last, columns, obs)  # fmt: skip
+            proximity_team(b, positions, headings, radii, obstacle_edges, parts, boxes, reach,
+                           proximity, obs)  # fmt: skip
+            errors_team(b, positions, headings, leader, target_or_self, follows, offsets,
+                        desired, errors)  # fmt: skip
+            flags_team(b, errors, frames_lost, follows, legal, big_loss, distance_tol,
+                       angle_tol, within, connected)  # fmt: skip
         add_leader_measures(errors[:, :, 3:5], formation, leader, running, leader_sums)
         record_step(
             running, connected, follows, errors[:, :, 0], errors[:, :, 1], errors[:, :, 2],
@@ -170,13 +168,13 @@ def run_fused(
         bank.updates, controller.edges, controller.has_edge, controller._no_feed,
         np.empty((b, n, 3), dtype=np.float32), np.empty((b, n, 3)),
     )  # fmt: skip
-    state = fused_state(core, running)
+    state = fused_state(core)
     w, g, sense, shapes = core.world, core.graphs, core.sensing, core.events.shapes
     seen = (
         g.static_obs, sense.flags, sense.values, core._pans, sense.frames_lost, w._speeds,
         w._turns, core._no_messages, sense.last, _COLUMNS, w._positions, w._headings,
         core.radii, shapes.edges, shapes.parts, shapes.boxes, float(layout.PROXIMITY_RANGE),
-        _PROXIMITY, np.empty(obs.shape, dtype=np.float32),
+        _PROXIMITY,
     )  # fmt: skip
     o = core.options
     measure = (

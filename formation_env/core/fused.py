@@ -47,7 +47,7 @@ def fusable(core: TeamBatch, running: BoolArray) -> bool:
     return True
 
 
-def fused_state(core: TeamBatch, running: BoolArray) -> tuple[Any, Any, Any, Any]:
+def fused_state(core: TeamBatch) -> tuple[Any, Any, Any, Any]:
     """The ``drive``, ``world``, ``sensing`` and ``events`` tuples of ``step_core``.
 
     Valid until the batch is changed from Python (a reset, an edit of a
@@ -60,7 +60,7 @@ def fused_state(core: TeamBatch, running: BoolArray) -> tuple[Any, Any, Any, Any
     paused ``(B,)``; leader speed scale ``(B,)``; leader ``(B,)``; the path
     followers' points, cumulative lengths, lengths, progress, segments and
     done flags; lookahead (m), turn limit (rad/s), slow-down distance (m),
-    course speed (m/s), tolerance (m); pans ``(B, N)`` and their scratch;
+    course speed (m/s), tolerance (m); pans ``(B, N)``;
     ``dt`` (s); pan limits ``(B, N)``; stuck pans (none); step counters ``(B,)``.
     ``world``: :meth:`~formation_env.world.batch_physics.BatchWorld.fused`.
     ``sensing``: the draw and noise scratch, then what
@@ -69,7 +69,6 @@ def fused_state(core: TeamBatch, running: BoolArray) -> tuple[Any, Any, Any, Any
     ``events``: what :func:`~formation_env.kernels.events.record_events` reads and writes.
     """
     b, n = core.num_teams, core.n
-    rows = np.flatnonzero(running)
     opts, g, lead, sense = core.options, core.graphs, core.leaders, core.sensing
     core._pans = core._pans.copy()
     sense.flags = sense.flags.copy()
@@ -83,7 +82,7 @@ def fused_state(core: TeamBatch, running: BoolArray) -> tuple[Any, Any, Any, Any
         np.empty((b, n)), bool(opts.leader_agent), core._paused, core._speed_scale, g.leader,
         lead._points, lead._cum, lead._length, lead._s, lead._segment, lead._done,
         float(lead._lookahead), float(lead._max_turn), float(lead._slow), float(c.speed),
-        float(c.tolerance), core._pans, np.empty((b, n)), float(opts.dt), limits.pan_min,
+        float(c.tolerance), core._pans, float(opts.dt), limits.pan_min,
         limits.pan_max, core._free, core._steps,
     )  # fmt: skip
     # The teams' generators are not in these tuples: a numba typed list has no
@@ -100,7 +99,7 @@ def fused_state(core: TeamBatch, running: BoolArray) -> tuple[Any, Any, Any, Any
         ev._radii, shapes.edges, shapes.parts, shapes.boxes, ev.tolerance, ev._touching,
         ev._counts,
     )  # fmt: skip
-    return drive, core.world.fused(rows), sensing, events
+    return drive, core.world.fused(), sensing, events
 
 
 def fused_done(core: TeamBatch, running: BoolArray, steps: int) -> None:

@@ -6,8 +6,9 @@ way (no faults, no message in flight, no detection factor from cost tables):
 the commands scaled to each robot's limits, the leaders' path following
 (:func:`~formation_env.kernels.pursuit.pursue`, scaled by each team's leader
 speed), the pans (:func:`~formation_env.kernels.drive.move_pans`), the speed
-and turn limits and the pymunk substeps
-(:func:`~formation_env.world.spaces.step_spaces`), the poses read back, the
+and turn limits and the pymunk substeps (what
+:func:`~formation_env.world.spaces.step_spaces` does, through its C entry
+points), the poses read back, the
 step counters, each team's draws and readings
 (:func:`~formation_env.kernels.sensing.sense_all`), the loss counts and the
 episode events. It calls the same kernels in the same order on the same
@@ -15,7 +16,7 @@ arrays, so the floats are those of ``_advance``; but it writes the state in
 place (``_advance`` replaces some arrays by new ones), so the caller copies
 what a reader may still hold before the first call
 (:func:`~formation_env.core.fused.fused_state`). The teams not
-running are left as they are.
+running are left as they are, and cost nothing but a test of their flag.
 
 The arguments come packed in the tuples :func:`~formation_env.core.fused.fused_state` builds
 (their order is documented there). numba's on-disk cache of this kernel is
@@ -32,12 +33,26 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from formation_env.kernels.drive import limit, move_pans, read_rows, split_commands
+from formation_env.kernels.drive import (
+    drive_team,
+    limit_team,
+    pan_team,
+    read_team,
+    split_team,
+)
 from formation_env.kernels.events import record_events
 from formation_env.kernels.pursuit import pursue
 from formation_env.kernels.sensing import sense_all
 from formation_env.kernels.steps import count_losses, draw_noise
-from formation_env.world.spaces import step_spaces
+from formation_env.world.spaces import (
+    _EACH,
+    _GET,
+    _SET,
+    _STEP,
+    _clear_count,
+    _each_body,
+    _space_step,
+)
 
 __all__ = ["step_core"]
 
@@ -58,17 +73,18 @@ def step_core(
     """
     (max_speed, max_turn, max_pan_rate, forward, turn, rates, leader_agent, paused, scale,
      leader, points, cum, length, s, segment, done, lookahead, lead_turn, slow, speed,
-     tolerance, pans, moved, dt, pan_min, pan_max, stuck, steps) = drive  # fmt: skip
+     tolerance, pans, dt, pan_min, pan_max, stuck, steps) = drive  # fmt: skip
     (functions, spaces, set_data, set_num, get_data, get_num, substeps, h, got, set_rows,
      lead, pa, pp, pv, sv, sw, speeds, turns, dv, dw, w_max_speed, w_min_speed, w_max_turn,
      positions, angles, headings) = world  # fmt: skip
     teams, n = forward.shape
-    split_commands(commands, max_speed, max_turn, max_pan_rate, forward, turn, rates)
+    for b in range(teams):
+        if running[b]:
+            split_team(b, commands, max_speed, max_turn, max_pan_rate, forward, turn, rates)
     if not leader_agent:
-        steer = running & ~paused
         pursue(
-            points, cum, length, s, segment, done, steer, positions, headings, leader,
-            lookahead, lead_turn, slow, speed, tolerance, forward, turn,
+            points, cum, length, s, segment, done, running & ~paused, positions, headings,
+            leader, lookahead, lead_turn, slow, speed, tolerance, forward, turn,
         )  # fmt: skip
         scaled = False
         for b in range(teams):
@@ -78,25 +94,35 @@ def step_core(
             for b in range(teams):
                 forward[b, leader[b]] *= scale[b]
                 turn[b, leader[b]] *= scale[b]
-    move_pans(pans, rates, max_pan_rate, dt, pan_min, pan_max, stuck, moved)
-    limit(forward, turn, speeds, turns, dv, dw, w_max_speed, w_min_speed, w_max_turn)
     for b in range(teams):
         if running[b]:
+            pan_team(b, pans, rates, max_pan_rate, dt, pan_min, pan_max, stuck, pans)
+            limit_team(b, forward, turn, speeds, turns, dv, dw, w_max_speed, w_min_speed,
+                       w_max_turn)  # fmt: skip
             for i in range(n):
-                pans[b, i] = moved[b, i]
                 speeds[b, i] = forward[b, i]
                 turns[b, i] = turn[b, i]
-        else:
-            for i in range(n):
-                forward[b, i] = speeds[b, i]
-                turn[b, i] = turns[b, i]
-    step_spaces(
-        functions, spaces, set_data, set_num, get_data, get_num, substeps, h, got, set_rows,
-        forward, turn, lead, pa, pv, sv, sw,
-    )  # fmt: skip
-    read_rows(got, n, pp, pa, positions, angles, headings)
+    # What step_spaces does, for the running teams only.
+    step, each = functions[_STEP], functions[_EACH]
+    get_fn, set_fn = functions[_GET], functions[_SET]
+    for k in range(substeps):
+        for b in range(teams):
+            if running[b] and k:
+                _clear_count(get_num[b])
+                _each_body(each, spaces[b], get_fn, get_data[b])
+        for b in range(teams):
+            if running[b]:
+                drive_team(b, got, set_rows, forward, turn, lead, pa, pv, sv, sw)
+        for b in range(teams):
+            if running[b]:
+                _clear_count(set_num[b])
+                _each_body(each, spaces[b], set_fn, set_data[b])
+                _space_step(step, spaces[b], h)
     for b in range(teams):
         if running[b]:
+            _clear_count(get_num[b])
+            _each_body(each, spaces[b], get_fn, get_data[b])
+            read_team(b, got, n, pp, pa, positions, angles, headings)
             steps[b] += 1
     (draws, noise, targets, working, fov_min, fov_max, range_min, range_max, radii,
      visibility, segments, model, detector, flags, values, frames_lost, little, big, last,

@@ -17,7 +17,10 @@ from numba import njit
 
 from formation_env.kernels.scalar import wrap
 
-__all__ = ["drive_rows", "in_unit_box", "limit", "move_pans", "read_rows", "split_commands"]
+__all__ = [
+    "drive_rows", "drive_team", "in_unit_box", "limit", "limit_team", "move_pans", "pan_team",
+    "read_rows", "read_team", "split_commands", "split_team",
+]  # fmt: skip
 
 F = npt.NDArray[np.float64]
 
@@ -54,12 +57,28 @@ def limit(
     turn rate to ``[-max_turn, max_turn]`` (rad/s), and both to at most ``dv``
     (``dw``) from the current speed (turn rate) ``speeds`` (``turns``).
     """
-    teams, n = forward.shape
-    for b in range(teams):
-        for i in range(n):
-            forward[b, i] = _window(forward[b, i], speeds[b, i], dv[i], max_speed[i], min_speed[i])
-            top = max_turn[i]
-            turn[b, i] = _window(turn[b, i], turns[b, i], dw[i], top, -top)
+    for b in range(forward.shape[0]):
+        limit_team(b, forward, turn, speeds, turns, dv, dw, max_speed, min_speed, max_turn)
+
+
+@njit(cache=True)
+def limit_team(
+    b: int,
+    forward: F,
+    turn: F,
+    speeds: F,
+    turns: F,
+    dv: F,
+    dw: F,
+    max_speed: F,
+    min_speed: F,
+    max_turn: F,
+) -> None:
+    """:func:`limit` of team ``b`` alone."""
+    for i in range(forward.shape[1]):
+        forward[b, i] = _window(forward[b, i], speeds[b, i], dv[i], max_speed[i], min_speed[i])
+        top = max_turn[i]
+        turn[b, i] = _window(turn[b, i], turns[b, i], dw[i], top, -top)
 
 
 @njit(cache=True)
@@ -90,17 +109,34 @@ def drive_rows(
         set_velocity: First column of the velocity in ``out``.
         set_spin: Column of the angular velocity in ``out``.
     """
-    teams, n = forward.shape
-    for b in range(teams):
-        for i in range(n):
-            w = turn[b, i]
-            out[b, i, set_velocity] = got[b, i, velocity]
-            out[b, i, set_velocity + 1] = got[b, i, velocity + 1]
-            out[b, i, set_spin] = w
-            aim = got[b, i, angle] + w * lead
-            f = forward[b, i]
-            out[b, n + i, set_velocity] = f * math.cos(aim)
-            out[b, n + i, set_velocity + 1] = f * math.sin(aim)
+    for b in range(forward.shape[0]):
+        drive_team(b, got, out, forward, turn, lead, angle, velocity, set_velocity, set_spin)
+
+
+@njit(cache=True)
+def drive_team(
+    b: int,
+    got: F,
+    out: F,
+    forward: F,
+    turn: F,
+    lead: float,
+    angle: int,
+    velocity: int,
+    set_velocity: int,
+    set_spin: int,
+) -> None:
+    """:func:`drive_rows` of team ``b`` alone."""
+    n = forward.shape[1]
+    for i in range(n):
+        w = turn[b, i]
+        out[b, i, set_velocity] = got[b, i, velocity]
+        out[b, i, set_velocity + 1] = got[b, i, velocity + 1]
+        out[b, i, set_spin] = w
+        aim = got[b, i, angle] + w * lead
+        f = forward[b, i]
+        out[b, n + i, set_velocity] = f * math.cos(aim)
+        out[b, n + i, set_velocity + 1] = f * math.sin(aim)
 
 
 @njit(cache=True)
@@ -120,21 +156,36 @@ def move_pans(
     ``dt`` (s), replaced by ``stuck`` where that is not NaN (a stuck head;
     ``stuck`` may be ``(0, 0)`` for none), and clipped to ``[pan_min, pan_max]``.
     """
-    teams, n = pans.shape
+    for b in range(pans.shape[0]):
+        pan_team(b, pans, rates, max_rate, dt, pan_min, pan_max, stuck, out)
+
+
+@njit(cache=True)
+def pan_team(
+    b: int,
+    pans: F,
+    rates: F,
+    max_rate: F,
+    dt: float,
+    pan_min: F,
+    pan_max: F,
+    stuck: F,
+    out: F,
+) -> None:
+    """:func:`move_pans` of team ``b`` alone."""
     held = stuck.shape[0] > 0
-    for b in range(teams):
-        for i in range(n):
-            top = max_rate[i]
-            rate = rates[b, i]
-            rate = rate if rate < top else top
-            rate = rate if rate > -top else -top
-            moved = pans[b, i] + rate * dt
-            if held and not math.isnan(stuck[b, i]):
-                moved = stuck[b, i]
-            high = pan_max[b, i]
-            moved = moved if moved < high else high
-            low = pan_min[b, i]
-            out[b, i] = moved if moved > low else low
+    for i in range(pans.shape[1]):
+        top = max_rate[i]
+        rate = rates[b, i]
+        rate = rate if rate < top else top
+        rate = rate if rate > -top else -top
+        moved = pans[b, i] + rate * dt
+        if held and not math.isnan(stuck[b, i]):
+            moved = stuck[b, i]
+        high = pan_max[b, i]
+        moved = moved if moved < high else high
+        low = pan_min[b, i]
+        out[b, i] = moved if moved > low else low
 
 
 @njit(cache=True)
@@ -147,12 +198,19 @@ def split_commands(
     each ``(B, N)``: column ``k`` of ``commands`` times the robot's maximum,
     the one product numpy's broadcasting computes.
     """
-    teams, n = forward.shape
-    for b in range(teams):
-        for i in range(n):
-            forward[b, i] = commands[b, i, 0] * max_speed[i]
-            turn[b, i] = commands[b, i, 1] * max_turn[i]
-            rates[b, i] = commands[b, i, 2] * max_pan_rate[i]
+    for b in range(forward.shape[0]):
+        split_team(b, commands, max_speed, max_turn, max_pan_rate, forward, turn, rates)
+
+
+@njit(cache=True)
+def split_team(
+    b: int, commands: F, max_speed: F, max_turn: F, max_pan_rate: F, forward: F, turn: F, rates: F
+) -> None:
+    """:func:`split_commands` of team ``b`` alone."""
+    for i in range(forward.shape[1]):
+        forward[b, i] = commands[b, i, 0] * max_speed[i]
+        turn[b, i] = commands[b, i, 1] * max_turn[i]
+        rates[b, i] = commands[b, i, 2] * max_pan_rate[i]
 
 
 @njit(cache=True)
@@ -165,14 +223,21 @@ def read_rows(
     bodies' unwrapped angles, rad) and ``headings`` (the angles wrapped to
     (-pi, pi] as :func:`formation_env.world.angles.wrap_angle` wraps them).
     """
-    teams = got.shape[0]
-    for b in range(teams):
-        for i in range(n):
-            positions[b, i, 0] = got[b, i, position]
-            positions[b, i, 1] = got[b, i, position + 1]
-            a = got[b, i, angle]
-            angles[b, i] = a
-            headings[b, i] = wrap(a)
+    for b in range(got.shape[0]):
+        read_team(b, got, n, position, angle, positions, angles, headings)
+
+
+@njit(cache=True)
+def read_team(
+    b: int, got: F, n: int, position: int, angle: int, positions: F, angles: F, headings: F
+) -> None:
+    """:func:`read_rows` of team ``b`` alone."""
+    for i in range(n):
+        positions[b, i, 0] = got[b, i, position]
+        positions[b, i, 1] = got[b, i, position + 1]
+        a = got[b, i, angle]
+        angles[b, i] = a
+        headings[b, i] = wrap(a)
 
 
 @njit(cache=True)

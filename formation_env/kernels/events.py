@@ -31,7 +31,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-__all__ = ["fill_proximity", "record_events"]
+__all__ = ["fill_proximity", "proximity_team", "record_events"]
 
 F = npt.NDArray[np.float64]
 I = npt.NDArray[np.int64]  # noqa: E741
@@ -186,46 +186,63 @@ def fill_proximity(
             ``robot_gap`` and ``robot_bearing`` in an observation row.
         out: ``(B, N, W)`` float32 observations, those four columns written.
     """
-    teams, n = pos.shape[0], pos.shape[1]
-    for b in range(teams):
-        for i in range(n):
-            x, y = pos[b, i, 0], pos[b, i, 1]
-            far = reach + body[i]
-            best, bx, by = reach, 0.0, 0.0
-            for k in range(parts.shape[0]):
-                if (
-                    x < boxes[k, 0] - far
-                    or x > boxes[k, 2] + far
-                    or y < boxes[k, 1] - far
-                    or y > boxes[k, 3] + far
-                ):
-                    continue
-                inside = False
-                near, nx, ny = math.inf, 0.0, 0.0
-                for e in range(parts[k, 0], parts[k, 1]):
-                    ax, ay = edges[e, 0], edges[e, 1]
-                    t = _along(x, y, edges, e)
-                    dx = ax + t * (edges[e, 2] - ax) - x
-                    dy = ay + t * (edges[e, 3] - ay) - y
-                    gap = math.sqrt(dx * dx + dy * dy) - body[i] - edges[e, 4]
-                    if gap < near:
-                        near, nx, ny = gap, dx, dy
-                    if _crosses(x, y, edges, e):
-                        inside = not inside
-                if inside and parts[k, 2] == 1:
-                    near = -1.0  # inside a solid polygon: touching, towards its nearest edge
-                if near < best:
-                    best, bx, by = near, nx, ny
-            _write(out, b, i, columns[0], columns[1], best, bx, by, heading[b, i], reach)
-            best, bx, by = reach, 0.0, 0.0
-            for j in range(n):
-                if j == i:
-                    continue
-                dx, dy = pos[b, j, 0] - x, pos[b, j, 1] - y
-                gap = math.sqrt(dx * dx + dy * dy) - body[i] - body[j]
-                if gap < best:
-                    best, bx, by = gap, dx, dy
-            _write(out, b, i, columns[2], columns[3], best, bx, by, heading[b, i], reach)
+    for b in range(pos.shape[0]):
+        proximity_team(b, pos, heading, body, edges, parts, boxes, reach, columns, out)
+
+
+@njit(cache=True)
+def proximity_team(
+    b: int,
+    pos: F,
+    heading: F,
+    body: F,
+    edges: F,
+    parts: I,
+    boxes: F,
+    reach: float,
+    columns: I,
+    out: npt.NDArray[np.float32],
+) -> None:
+    """:func:`fill_proximity` of team ``b`` alone (its rows of ``out``)."""
+    n = pos.shape[1]
+    for i in range(n):
+        x, y = pos[b, i, 0], pos[b, i, 1]
+        far = reach + body[i]
+        best, bx, by = reach, 0.0, 0.0
+        for k in range(parts.shape[0]):
+            if (
+                x < boxes[k, 0] - far
+                or x > boxes[k, 2] + far
+                or y < boxes[k, 1] - far
+                or y > boxes[k, 3] + far
+            ):
+                continue
+            inside = False
+            near, nx, ny = math.inf, 0.0, 0.0
+            for e in range(parts[k, 0], parts[k, 1]):
+                ax, ay = edges[e, 0], edges[e, 1]
+                t = _along(x, y, edges, e)
+                dx = ax + t * (edges[e, 2] - ax) - x
+                dy = ay + t * (edges[e, 3] - ay) - y
+                gap = math.sqrt(dx * dx + dy * dy) - body[i] - edges[e, 4]
+                if gap < near:
+                    near, nx, ny = gap, dx, dy
+                if _crosses(x, y, edges, e):
+                    inside = not inside
+            if inside and parts[k, 2] == 1:
+                near = -1.0  # inside a solid polygon: touching, towards its nearest edge
+            if near < best:
+                best, bx, by = near, nx, ny
+        _write(out, b, i, columns[0], columns[1], best, bx, by, heading[b, i], reach)
+        best, bx, by = reach, 0.0, 0.0
+        for j in range(n):
+            if j == i:
+                continue
+            dx, dy = pos[b, j, 0] - x, pos[b, j, 1] - y
+            gap = math.sqrt(dx * dx + dy * dy) - body[i] - body[j]
+            if gap < best:
+                best, bx, by = gap, dx, dy
+        _write(out, b, i, columns[2], columns[3], best, bx, by, heading[b, i], reach)
 
 
 @njit(cache=True)

@@ -20,6 +20,7 @@ __all__ = [
     "draw_noise",
     "fill_observations",
     "generator_list",
+    "observe_team",
     "set_generator",
 ]
 
@@ -95,22 +96,42 @@ def fill_observations(
     turn_rate, inbox, last_separation and last_bearing, in that order. A
     reading not detected shows 0 separation and bearing.
     """
-    teams, n, width = static.shape
-    for b in range(teams):
-        for i in range(n):
-            for k in range(width):
-                out[b, i, k] = np.float32(static[b, i, k])
-            seen = flags[b, i, 4]
-            out[b, i, columns[0]] = 1.0 if seen else 0.0
-            out[b, i, columns[1]] = np.float32(values[b, i, 1]) if seen else 0.0
-            out[b, i, columns[2]] = np.float32(values[b, i, 2]) if seen else 0.0
-            out[b, i, columns[3]] = np.float32(pans[b, i])
-            out[b, i, columns[4]] = np.float32(frames_lost[b, i])
-            out[b, i, columns[5]] = np.float32(speeds[b, i])
-            out[b, i, columns[6]] = np.float32(turns[b, i])
-            out[b, i, columns[7]] = np.float32(inbox[b, i])
-            out[b, i, columns[8]] = np.float32(last[b, i, 0])
-            out[b, i, columns[9]] = np.float32(last[b, i, 1])
+    for b in range(static.shape[0]):
+        observe_team(b, static, flags, values, pans, frames_lost, speeds, turns, inbox, last,
+                     columns, out)  # fmt: skip
+
+
+@njit(cache=True)
+def observe_team(
+    b: int,
+    static: F,
+    flags: B,
+    values: F,
+    pans: F,
+    frames_lost: I,
+    speeds: F,
+    turns: F,
+    inbox: I,
+    last: F,
+    columns: I,
+    out: npt.NDArray[np.float32],
+) -> None:
+    """:func:`fill_observations` of team ``b`` alone (its rows of ``out``)."""
+    n, width = static.shape[1], static.shape[2]
+    for i in range(n):
+        for k in range(width):
+            out[b, i, k] = np.float32(static[b, i, k])
+        seen = flags[b, i, 4]
+        out[b, i, columns[0]] = 1.0 if seen else 0.0
+        out[b, i, columns[1]] = np.float32(values[b, i, 1]) if seen else 0.0
+        out[b, i, columns[2]] = np.float32(values[b, i, 2]) if seen else 0.0
+        out[b, i, columns[3]] = np.float32(pans[b, i])
+        out[b, i, columns[4]] = np.float32(frames_lost[b, i])
+        out[b, i, columns[5]] = np.float32(speeds[b, i])
+        out[b, i, columns[6]] = np.float32(turns[b, i])
+        out[b, i, columns[7]] = np.float32(inbox[b, i])
+        out[b, i, columns[8]] = np.float32(last[b, i, 0])
+        out[b, i, columns[9]] = np.float32(last[b, i, 1])
 
 
 @njit(cache=True)

@@ -203,10 +203,10 @@ class BatchWorld:
         for t in range(len(self._worlds)) if rows is None else rows.tolist():
             self._worlds[t]._steps += 1
 
-    def fused(self, rows: npt.NDArray[np.intp]) -> tuple[Any, ...]:
+    def fused(self) -> tuple[Any, ...]:
         """What :func:`~formation_env.kernels.batch_step.step_core` reads and writes of the worlds.
 
-        The teams ``rows`` step; the pose, speed and turn arrays are replaced
+        The pose, speed and turn arrays are replaced
         by copies first (the kernel writes them in place, where
         :meth:`advance` makes new ones), so views handed out before stay as
         they were. Call :meth:`count_steps` after the kernel's steps.
@@ -216,7 +216,7 @@ class BatchWorld:
         self._headings = self._headings.copy()
         self._speeds = self._speeds.copy()
         self._turns = self._turns.copy()
-        spaces, set_data, set_num, get_data, get_num = self._addresses[:, rows]
+        spaces, set_data, set_num, get_data, get_num = self._addresses
         return (
             chipmunk_functions(), spaces, set_data, set_num, get_data, get_num,
             self._substeps, self._h, self._get_rows, self._set_rows, 1.5 * self._h,

@@ -12,7 +12,8 @@ from formation_env.world.noise import noise_model
 
 
 def _batch() -> TeamBatch:
-    options = resolve_options("aibo-diamond", None, None, 400, {"detection": noise_model("blob-bursts")})
+    detection = noise_model("blob-bursts")
+    options = resolve_options("aibo-diamond", None, None, 400, {"detection": detection})
     core = TeamBatch(options, 3)
     core.reset([3, 5, 8])
     return core
@@ -42,7 +43,7 @@ def test_the_compiled_step_is_the_python_step() -> None:
         commands = rng.uniform(-1.0, 1.0, (3, a.n, 3))
         a.advance(commands, running)
         assert fusable(b, running)
-        drive, world, sensing, events = fused_state(b, running)
+        drive, world, sensing, events = fused_state(b)
         step_core(running, commands, b._sense_rngs(), drive, world, sensing, events)
         fused_done(b, running, 1)
         for x, y in zip(_state(a), _state(b), strict=True):
