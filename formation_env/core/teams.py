@@ -43,7 +43,7 @@ from formation_env.core.views import BatchViews
 from formation_env.envs.options import EnvOptions, team_markers
 from formation_env.errors import ScenarioError
 from formation_env.kernels.drive import move_pans, split_commands
-from formation_env.kernels.steps import generator_list, set_generator
+from formation_env.kernels.steps import generator_list
 from formation_env.world.batch_physics import BatchWorld
 from formation_env.world.channel import BroadcastChannel
 from formation_env.world.contacts import ObstacleShapes
@@ -164,9 +164,13 @@ class TeamBatch(BatchViews):
                 else previous.episode
             )
             sense, fault, channel = episode.spawn(3)
+            if self._rng_list is not None and previous is not None:
+                # The compiled draws read the generator the list holds: it takes
+                # the new stream's state (putting a new one in costs 100 times more).
+                held = previous.sense
+                held.bit_generator.state = sense.bit_generator.state
+                sense = held
             self._random[t] = TeamRandom(episode, sense, fault, channel)
-            if self._rng_list is not None:
-                set_generator(self._rng_list, t, sense)
             world = World(
                 positions=start,
                 headings=np.zeros(self.n),
