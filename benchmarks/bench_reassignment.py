@@ -21,7 +21,10 @@ What is measured, on the training settings (``formation_env.learning.DEFAULT_ENV
   16``): timesteps trained over wall time, network updates included.
 
 ``ratio`` is against the single env (the first block) and against the
-single-env ``learn`` (the last block), all measured in the same run. With
+single-env ``learn`` (the last block), all measured in the same run. The
+``per CPU s`` columns divide by the process's CPU time instead of the wall
+time (everything runs on one thread), so that they hold on a machine shared
+with other work, where the wall-time rates follow the load. With
 ``--profile`` the batched step at B = 16 is profiled (cProfile, the 15
 functions with the most own time).
 
@@ -38,7 +41,6 @@ import argparse
 import cProfile
 import pstats
 import time
-from typing import Any
 
 import numpy as np
 
@@ -53,33 +55,48 @@ def _legal(masks: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return np.array([rng.choice(np.flatnonzero(row)) for row in masks])
 
 
-def single_rate(seconds: float) -> float:
+Rates = tuple[float, float]
+"""Decisions per wall second and per CPU second."""
+
+
+class _Clock:
+    """Wall and CPU seconds since it was made."""
+
+    def __init__(self) -> None:
+        self.wall, self.cpu = time.perf_counter(), time.process_time()
+
+    def rates(self, decisions: float) -> Rates:
+        wall, cpu = time.perf_counter() - self.wall, time.process_time() - self.cpu
+        return decisions / wall, decisions / cpu
+
+
+def single_rate(seconds: float) -> Rates:
     env = TargetReassignmentEnv(SCENARIO, **DEFAULT_ENV)
     rng = np.random.default_rng(0)
     env.reset(seed=0)
-    decisions, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
+    decisions, clock = 0, _Clock()
+    while time.perf_counter() - clock.wall < seconds:
         action = int(rng.choice(np.flatnonzero(env.action_masks())))
         _, _, terminated, truncated, _ = env.step(action)
         decisions += 1
         if terminated or truncated:
             env.reset()
-    return decisions / (time.perf_counter() - start)
+    return clock.rates(decisions)
 
 
-def batch_rate(b: int, seconds: float) -> float:
+def batch_rate(b: int, seconds: float) -> Rates:
     env = BatchReassignmentVecEnv(b, SCENARIO, **DEFAULT_ENV)
     rng = np.random.default_rng(0)
     env.seed(0)
     env.reset()
-    decisions, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
+    decisions, clock = 0, _Clock()
+    while time.perf_counter() - clock.wall < seconds:
         env.step(_legal(env.action_masks(), rng))
         decisions += b
-    return decisions / (time.perf_counter() - start)
+    return clock.rates(decisions)
 
 
-def learn_rate(b: int, timesteps: int) -> float:
+def learn_rate(b: int, timesteps: int) -> Rates:
     import torch
     from sb3_contrib import MaskablePPO
 
@@ -90,11 +107,11 @@ def learn_rate(b: int, timesteps: int) -> float:
     env = _make_env(TrainConfig("maskable-ppo", SCENARIO, env=dict(DEFAULT_ENV)), b)
     kwargs = _fitted(dict(DEFAULTS["maskable-ppo"]), {}, timesteps, env)
     model = MaskablePPO("MlpPolicy", env, seed=0, verbose=0, **kwargs)
-    start = time.perf_counter()
+    clock = _Clock()
     model.learn(total_timesteps=timesteps)
-    rate = model.num_timesteps / (time.perf_counter() - start)
+    rates = clock.rates(model.num_timesteps)
     env.close()
-    return rate
+    return rates
 
 
 def profile_batch(b: int, steps: int) -> None:
@@ -119,28 +136,30 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     seconds = args.seconds or (5.0 if args.quick else 20.0)
     timesteps = args.timesteps or (512 if args.quick else 2048)
-    rows: list[tuple[str, float, float]] = []
+    rows: list[tuple[str, Rates, Rates]] = []
     base = single_rate(seconds)
-    rows.append(("single env (TargetReassignmentEnv)", base, 1.0))
+    rows.append(("single env (TargetReassignmentEnv)", base, base))
     for b in (1, 4, 16):
-        rate = batch_rate(b, seconds)
-        rows.append((f"batched VecEnv, B = {b}", rate, rate / base))
+        rows.append((f"batched VecEnv, B = {b}", batch_rate(b, seconds), base))
     learn_single = learn_rate(1, timesteps)
-    rows.append((f"MaskablePPO learn({timesteps}), single env", learn_single, 1.0))
+    rows.append((f"MaskablePPO learn({timesteps}), single env", learn_single, learn_single))
     learn_batch = learn_rate(16, timesteps)
-    rows.append(
-        (f"MaskablePPO learn({timesteps}), B = 16", learn_batch, learn_batch / learn_single)
-    )
+    rows.append((f"MaskablePPO learn({timesteps}), B = 16", learn_batch, learn_single))
     _table(rows)
     if args.profile:
         profile_batch(16, 20)
 
 
-def _table(rows: list[tuple[str, Any, float]]) -> None:
+def _table(rows: list[tuple[str, Rates, Rates]]) -> None:
+    """Each case's rates and their ratios to its reference's (wall, then CPU)."""
     width = max(len(name) for name, _, _ in rows)
-    print(f"{'case':<{width}}  {'decisions/s':>12}  {'ratio':>7}")
-    for name, rate, ratio in rows:
-        print(f"{name:<{width}}  {rate:>12.1f}  {ratio:>7.2f}")
+    head = f"{'decisions/s':>12}  {'ratio':>7}  {'per CPU s':>10}  {'ratio':>7}"
+    print(f"{'case':<{width}}  {head}")
+    for name, (wall, cpu), (base_wall, base_cpu) in rows:
+        print(
+            f"{name:<{width}}  {wall:>12.1f}  {wall / base_wall:>7.2f}"
+            f"  {cpu:>10.1f}  {cpu / base_cpu:>7.2f}"
+        )
 
 
 if __name__ == "__main__":
