@@ -284,3 +284,10 @@ def test_a_learning_curve_scores_held_out_seeds_during_training(tmp_path: Path) 
         train("maskable-ppo", timesteps=16, out=tmp_path, name="bad", progress=False,
               env=env, eval_every=0)  # fmt: skip
     assert info.value.field == "eval_every"
+
+
+def test_training_writes_tensorboard_logs(models: dict[str, Path]) -> None:
+    pytest.importorskip("tensorboard")
+    for folder in models.values():
+        assert list((folder / "tb").rglob("events.out.tfevents.*"))
+
