@@ -20,6 +20,11 @@ from formation_env.errors import ScenarioError
 __all__ = ["add_training_commands"]
 
 
+_RESUMED = ("resume", "name", "algo", "scenario", "course", "seed", "env")
+"""Fields that ``train(resume=...)`` names, each an option of ``train``
+(``env.big_loss`` is ``--big-loss``)."""
+
+
 def _tell(line: str) -> None:
     print(f"{PROG}: {line}", file=sys.stderr)
 
@@ -53,12 +58,17 @@ def _train(args: argparse.Namespace) -> int:
             ray_address=args.ray_address,
             overwrite=args.overwrite,
             log=_tell,
+            resume=args.resume,
             **params,
         )
     except ScenarioError as error:
         if error.field == "n_envs" and args.num_envs is not None:
             message = str(error).removeprefix("n_envs: ")
             raise ScenarioError("--num-envs", message) from None
+        if args.resume is not None and error.field.split(".")[0] in _RESUMED:
+            message = str(error).removeprefix(f"{error.field}: ")
+            option = error.field.removeprefix("env.").replace("_", "-")
+            raise ScenarioError(f"--{option}", message) from None
         raise as_param_error(error, args.param) from None
     print(f"wrote the model to {folder}/")
     return 0
@@ -103,6 +113,12 @@ def add_training_commands(sub: Any) -> None:
         "steps that many teams as one batch (formation_env.learning.batch_vec_env)",
     )
     train.add_argument("--ray-address", help="rllib-ppo: join this Ray cluster")
+    train.add_argument(
+        "--resume",
+        metavar="DIR",
+        help="maskable-ppo, ppo: go on training the model directory DIR for --timesteps more, "
+        "from its latest model or checkpoint, with the same settings (written back into DIR)",
+    )
     add_progress(train)
     train.add_argument(
         "--param",

@@ -32,6 +32,7 @@ Everything here imports torch, stable-baselines3 or Ray lazily, on first use.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -53,6 +54,7 @@ __all__ = [
     "load_policy",
     "model_directory",
     "read_config",
+    "resumed_config",
     "train",
 ]
 
@@ -160,6 +162,7 @@ def train(
     ray_address: str | None = None,
     overwrite: bool = False,
     log: Callable[[str], None] | None = None,
+    resume: str | Path | None = None,
     **algo_options: Any,
 ) -> Path:
     """Train ``algo`` and write its model directory ``out/<name>``.
@@ -181,14 +184,24 @@ def train(
         ray_address: ``rllib-ppo`` only: a Ray cluster to join.
         overwrite: Replace an existing model directory (else it is an error).
         log: Given a line to tell the user (the expected duration); ``None``: silent.
-        **algo_options: Passed to the algorithm (e.g. ``n_steps``, ``learning_rate``).
+        resume: A model directory (or its ``model.zip``) to go on training:
+            ``timesteps`` more, from its latest model or checkpoint, written
+            back into that directory (``out``, ``name`` and ``overwrite`` are
+            not used). Its ``config.json`` must agree with ``algo``,
+            ``scenario``, ``course``, ``env`` and ``seed``; ``config.json``
+            then records the timesteps and training time of both runs together.
+            ``maskable-ppo`` and ``ppo`` only.
+        **algo_options: Passed to the algorithm (e.g. ``n_steps``, ``learning_rate``;
+            when resuming, they replace the saved model's settings).
 
     Returns:
         The model directory.
 
     Raises:
         ScenarioError: An unknown ``algo``, a bad setting, or an existing model
-            directory without ``overwrite``, named.
+            directory without ``overwrite``, named; with ``resume``, not a model
+            directory (field ``resume``) or a config that disagrees (the field
+            that differs).
     """
     if algo not in ALGOS:
         raise ScenarioError("algo", f"expected one of {', '.join(ALGOS)}, got {algo!r}")
@@ -206,6 +219,18 @@ def train(
             "out", f"{folder} exists; pass overwrite=True (--overwrite) to replace it"
         )
     config = TrainConfig(algo, str(scenario), course, settings, timesteps, seed)
+    if resume is not None:
+        if name is not None:
+            raise ScenarioError("name", "resume writes back into its own directory; give no name")
+        if algo == "rllib-ppo":
+            raise ScenarioError("resume", "rllib-ppo models cannot be resumed (SB3 algos only)")
+        previous = resumed_config(resume, config)
+        folder = model_directory(resume) or Path(resume)
+        from formation_env.learning.sb3 import train_sb3 as resume_sb3
+
+        return resume_sb3(
+            config, folder, progress=progress, log=log, resume=previous, **algo_options
+        )
     if algo == "rllib-ppo":
         from formation_env.learning.rllib import train_rllib
 
@@ -215,6 +240,44 @@ def train(
     from formation_env.learning.sb3 import train_sb3
 
     return train_sb3(config, folder, progress=progress, log=log, **algo_options)
+
+
+_NOT_COMPARED = ("timesteps", "train_time_s")
+"""Fields of :class:`TrainConfig` that a resumed training adds to rather than repeats."""
+
+
+def resumed_config(path: str | Path, config: TrainConfig) -> TrainConfig:
+    """The :class:`TrainConfig` of the model directory ``path``, checked against ``config``.
+
+    Every field but the timesteps and training time must be equal: going on
+    training a model on other conditions would be another experiment, under
+    the old model's name.
+
+    Raises:
+        ScenarioError: ``path`` is not a model directory (field ``resume``), or
+            a field of its ``config.json`` differs from ``config`` (that field,
+            e.g. ``scenario`` or ``env.big_loss``).
+    """
+    try:
+        previous = read_config(path)
+    except ScenarioError as error:
+        raise ScenarioError("resume", str(error).removeprefix(f"{error.field}: ")) from None
+    for item in dataclasses.fields(TrainConfig):
+        if item.name in _NOT_COMPARED:
+            continue
+        old, new = getattr(previous, item.name), getattr(config, item.name)
+        pairs = [(item.name, old, new)]
+        if isinstance(old, Mapping) and isinstance(new, Mapping):
+            keys = [*old, *(k for k in new if k not in old)]
+            pairs = [(f"{item.name}.{k}", old.get(k), new.get(k)) for k in keys]
+        for name, was, now in pairs:
+            if was != now:
+                raise ScenarioError(
+                    name,
+                    f"the model in {path} was trained with {was!r}, not {now!r}; "
+                    "resume it with the same settings",
+                )
+    return previous
 
 
 def load_policy(path: str | Path) -> LearnedPolicy:

@@ -28,7 +28,7 @@ import numpy.typing as npt
 
 from formation_env.learning import TrainConfig
 
-__all__ = ["CURVE_COLUMNS", "curve_callback", "held_out_scores", "write_curve"]
+__all__ = ["CURVE_COLUMNS", "curve_callback", "held_out_scores", "read_curve", "write_curve"]
 
 CURVE_COLUMNS: tuple[str, ...] = (
     "timesteps",
@@ -110,6 +110,15 @@ def curve_callback(config: TrainConfig, every: int, episodes: int, seed: int) ->
                 self._score()
 
     return _Curve()
+
+
+def read_curve(folder: Path) -> list[dict[str, float]]:
+    """The rows of ``folder/learning_curve.csv`` (none if it is missing), to extend on resuming."""
+    table = folder / "learning_curve.csv"
+    if not table.is_file():
+        return []
+    with table.open(newline="") as handle:
+        return [{k: float(row[k]) for k in CURVE_COLUMNS} for row in csv.DictReader(handle)]
 
 
 def write_curve(rows: list[dict[str, float]], folder: Path) -> list[Path]:

@@ -41,9 +41,18 @@ every this many timesteps, default ``None``: never), ``eval_every`` (score the
 policy on held-out seeds every this many timesteps and write
 ``learning_curve.csv`` and ``learning_curve.png``, :mod:`formation_env.learning.curves`;
 default ``None``: never) with ``eval_episodes`` episodes per point (default 3). Progress bars need
-``rich`` and ``tqdm``, TensorBoard logs (``tb/``) need ``tensorboard``; without
-them training runs without. Everything is written to a hidden sibling
-directory first and renamed to the model directory at the end.
+``rich`` and ``tqdm``, TensorBoard logs (``tb/``, :data:`TENSORBOARD`; the ``rl`` extra
+installs it) need ``tensorboard``; without them training runs without. Everything is
+written to a hidden sibling directory first and renamed to the model directory at the end.
+
+Resuming (``train(..., resume=DIR)``, ``formation-env train --resume DIR``)
+loads the latest model of a model directory (:func:`latest_model`) with its
+saved settings (options given replace them), trains the timesteps asked for
+more, with the step count going on (``reset_num_timesteps=False``: checkpoints,
+TensorBoard curves and the learning curve continue), and writes the directory
+back; ``config.json`` records both runs' timesteps and training time. The
+random generators are reseeded with the seed plus the timesteps already
+trained, so the episodes of the first run are not replayed.
 
 Torch and stable-baselines3 are imported when first used.
 """
@@ -56,6 +65,7 @@ import importlib.util
 import inspect
 import json
 import re
+import shutil
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -72,7 +82,10 @@ from formation_env.learning.sb3_policy import SB3Policy, algorithm_class, load_s
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
 
-__all__ = ["DEFAULTS", "SB3Policy", "load_sb3", "train_sb3"]
+__all__ = ["DEFAULTS", "TENSORBOARD", "SB3Policy", "latest_model", "load_sb3", "train_sb3"]
+
+TENSORBOARD = "tb"
+"""Subdirectory of a model directory with SB3's TensorBoard logs (when tensorboard is installed)."""
 
 _COMMON: dict[str, Any] = {
     "batch_size": 64,
@@ -174,6 +187,7 @@ def train_sb3(
     folder: Path,
     progress: bool | None = True,
     log: Callable[[str], None] | None = None,
+    resume: TrainConfig | None = None,
     **algo_options: Any,
 ) -> Path:
     """Train ``config.algo`` (``maskable-ppo`` or ``ppo``) and write the model directory.
@@ -191,7 +205,14 @@ def train_sb3(
         progress: Show a tqdm progress bar over timesteps (``None``: only when
             standard error is a terminal).
         log: Given a line to tell the user (the expected duration); ``None``: silent.
-        **algo_options: Options of the algorithm over :data:`DEFAULTS`, and
+        resume: The config of ``folder``, a model directory to go on training
+            (checked against ``config`` by
+            :func:`~formation_env.learning.resumed_config`): its latest model
+            (:func:`latest_model`) is loaded with its settings, trained
+            ``config.timesteps`` more, and saved back into ``folder`` with its
+            checkpoints, TensorBoard logs and learning curve continued.
+        **algo_options: Options of the algorithm over :data:`DEFAULTS` (when
+            resuming, over the saved model's settings), and
             ``n_envs``, ``checkpoint_every``, ``eval_every`` and ``eval_episodes``.
 
     Returns:
@@ -218,17 +239,29 @@ def train_sb3(
     torch.set_num_threads(1)
     env = _make_env(config, n_envs)
     try:
-        kwargs = _fitted({**DEFAULTS[config.algo], **options}, options, config.timesteps, env)
-        rollout = int(kwargs["n_steps"]) * env.num_envs
+        if resume is None:
+            kwargs = _fitted({**DEFAULTS[config.algo], **options}, options, config.timesteps, env)
+            n_steps = int(kwargs["n_steps"])
+        else:
+            kwargs = dict(options)
+            saved, _ = latest_model(folder, resume)
+            n_steps = int(options.get("n_steps", _saved_n_steps(saved)))
+        rollout = n_steps * env.num_envs
         total = -(-config.timesteps // rollout) * rollout
         if log is not None:
             log(_estimate(env, total, masked=config.algo == "maskable-ppo"))
-        with new_directory(folder, "out") as tmp:
-            if _importable("tensorboard"):
-                kwargs.setdefault("tensorboard_log", str(tmp / "tb"))
+        with new_directory(folder, "out" if resume is None else "resume") as tmp:
+            if resume is not None:
+                shutil.copytree(folder, tmp, dirs_exist_ok=True)
+            # A resumed model's saved log directory is the old temporary one: always replace it.
+            logs = str(tmp / TENSORBOARD) if _importable("tensorboard") else None
+            kwargs.setdefault("tensorboard_log", logs)
             kwargs.setdefault("verbose", 0)
             try:
-                model = cls("MlpPolicy", env, seed=config.seed, **kwargs)
+                if resume is None:
+                    model = cls("MlpPolicy", env, seed=config.seed, **kwargs)
+                else:
+                    model = _load_to_resume(cls, saved, env, config, kwargs)
             except (TypeError, ValueError, AssertionError) as error:
                 raise ScenarioError(_named(str(error), options), str(error)) from None
             callbacks: list[Any] = []
@@ -254,7 +287,11 @@ def train_sb3(
             callbacks.append(_interrupt_callback())
             try:
                 with kept_interrupts():
-                    model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks))
+                    model.learn(
+                        total_timesteps=config.timesteps,
+                        callback=CallbackList(callbacks),
+                        reset_num_timesteps=resume is None,
+                    )
             except (ValueError, AssertionError) as error:
                 if not options:
                     raise
@@ -265,13 +302,19 @@ def train_sb3(
                 raise ScenarioError(field, f"training failed with this setting: {first}") from None
             model.save(tmp / "model.zip")
             if curve is not None:
-                from formation_env.learning.curves import write_curve
+                from formation_env.learning.curves import read_curve, write_curve
 
-                write_curve(curve.rows, tmp)
+                rows = curve.rows
+                if resume is not None:
+                    before = read_curve(tmp)
+                    last = before[-1]["timesteps"] if before else -1.0
+                    rows = [*before, *(r for r in rows if r["timesteps"] > last)]
+                write_curve(rows, tmp)
+            earlier = 0.0 if resume is None else resume.train_time_s
             done = dataclasses.replace(
                 config,
                 timesteps=int(model.num_timesteps),
-                train_time_s=round(time.perf_counter() - start, 3),
+                train_time_s=round(earlier + time.perf_counter() - start, 3),
             )
             (tmp / "config.json").write_text(
                 json.dumps(done.to_json(), indent=2, allow_nan=False) + "\n"
@@ -279,6 +322,58 @@ def train_sb3(
     finally:
         env.close()
     return Path(folder)
+
+
+def latest_model(folder: Path, config: TrainConfig) -> tuple[Path, int]:
+    """The newest model file of the model directory ``folder`` and its timesteps.
+
+    ``model.zip`` (``config.timesteps``) or, if one is further on, the
+    checkpoint ``checkpoints/model_<steps>_steps.zip`` with the most steps.
+
+    Raises:
+        ScenarioError: Neither exists (field ``resume``).
+    """
+    found: list[tuple[int, int, Path]] = []
+    if (folder / "model.zip").is_file():
+        found.append((config.timesteps, 1, folder / "model.zip"))
+    for file in (folder / "checkpoints").glob("model_*_steps.zip"):
+        match = re.fullmatch(r"model_(\d+)_steps\.zip", file.name)
+        if match:
+            found.append((int(match.group(1)), 0, file))
+    if not found:
+        raise ScenarioError("resume", f"{folder} has no model.zip and no checkpoint")
+    steps, _, file = max(found)
+    return file, steps
+
+
+def _saved_n_steps(file: Path) -> int:
+    """The rollout length ``n_steps`` stored in the model file ``file``."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    try:
+        data, _, _ = load_from_zip_file(file, device="cpu", print_system_info=False)
+    except Exception as error:
+        raise ScenarioError("resume", f"{file}: {error}") from None
+    return int((data or {}).get("n_steps", 1))
+
+
+def _load_to_resume(
+    cls: type[BaseAlgorithm], file: Path, env: Any, config: TrainConfig, kwargs: dict[str, Any]
+) -> BaseAlgorithm:
+    """The model in ``file`` on ``env``, with ``kwargs`` over its settings, ready to go on.
+
+    Its random generators are reseeded with ``config.seed`` plus the
+    timesteps trained, so the resumed run is reproducible and does not replay
+    the first run's episodes.
+    """
+    try:
+        model = cls.load(file, env=env, device="cpu", **kwargs)
+    except ScenarioError:
+        raise
+    except Exception as error:  # a zip from elsewhere, or spaces of another env
+        raise ScenarioError("resume", f"{file} does not load to resume: {error}") from None
+    model.set_random_seed(config.seed + int(model.num_timesteps))
+    return model
 
 
 def _fitted(

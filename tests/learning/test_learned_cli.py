@@ -111,3 +111,20 @@ def test_compare_refuses_a_model_of_another_scenario_before_running(
     with pytest.raises(ScenarioError, match="trained on aibo-diamond") as error:
         compare([str(model)], "aibo-triangle", out=tmp_path / "c")
     assert error.value.field == "policies" and list(tmp_path.iterdir()) == []
+
+
+def test_train_resume_goes_on_and_names_what_disagrees(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    folder = train("maskable-ppo", timesteps=16, out=tmp_path, name="m", progress=False,
+                   env=FAST_ENV, n_steps=16, batch_size=16)  # fmt: skip
+    base = ["train", "--algo", "maskable-ppo", "--timesteps", "16", "--max-cycles", "400",
+            "--decision-interval", "5", "--resume", str(folder), "--no-progress"]  # fmt: skip
+    status, out, err = _cli(capsys, *base, "--big-loss", "20")
+    assert status == 2 and out == ""
+    assert err.count("\n") == 1 and err.startswith("formation-env: error: --big-loss:")
+    status, out, err = _cli(capsys, *base[:-3], "--resume", str(tmp_path / "none"))
+    assert status == 2 and err.startswith("formation-env: error: --resume:")
+    status, out, err = _cli(capsys, *base)
+    assert status == 0 and str(folder) in out
+    assert read_config(folder).timesteps == 32

@@ -291,3 +291,55 @@ def test_training_writes_tensorboard_logs(models: dict[str, Path]) -> None:
     for folder in models.values():
         assert list((folder / "tb").rglob("events.out.tfevents.*"))
 
+
+def _parameters(folder: Path) -> list[np.ndarray]:
+    policy: Any = load_policy(folder)
+    return [p.detach().numpy().copy() for p in policy.model.policy.parameters()]
+
+
+def test_resume_goes_on_from_the_saved_model_and_adds_the_timesteps(tmp_path: Path) -> None:
+    settings: dict[str, Any] = {"env": FAST_ENV, "progress": False}
+    first = train("maskable-ppo", timesteps=32, out=tmp_path, name="m", n_steps=16,
+                  batch_size=16, checkpoint_every=16, **settings)  # fmt: skip
+    trained = _parameters(first)
+    before = read_config(first)
+    # With a learning rate of 0 the resumed model is exactly the saved one: loaded, not new.
+    again = train("maskable-ppo", timesteps=32, resume=first, learning_rate=0.0,
+                  checkpoint_every=16, **settings)  # fmt: skip
+    assert again == first
+    config = read_config(again)
+    assert config.timesteps == 64 and config.train_time_s > before.train_time_s
+    assert load_policy(again).model.num_timesteps == 64  # type: ignore[attr-defined]
+    assert all(np.array_equal(a, b) for a, b in zip(_parameters(again), trained, strict=True))
+    assert sorted(p.name for p in (again / "checkpoints").iterdir()) == [
+        f"model_{n}_steps.zip" for n in (16, 32, 48, 64)
+    ]
+    # The saved model's settings come back with it (a learning rate of 0 still);
+    # options given replace them.
+    still = train("maskable-ppo", timesteps=16, resume=again / "model.zip", **settings)
+    assert all(np.array_equal(a, b) for a, b in zip(_parameters(still), trained, strict=True))
+    third = train("maskable-ppo", timesteps=16, resume=still, learning_rate=3e-4, **settings)
+    assert read_config(third).timesteps == 96
+    assert not all(np.array_equal(a, b) for a, b in zip(_parameters(third), trained, strict=True))
+    assert [p.name for p in tmp_path.iterdir()] == ["m"]
+
+
+def test_resume_refuses_what_is_not_its_model(tmp_path: Path) -> None:
+    folder = train("maskable-ppo", timesteps=16, out=tmp_path, name="m", progress=False,
+                   env=FAST_ENV, n_steps=16, batch_size=16)  # fmt: skip
+    cases: list[tuple[dict[str, Any], str]] = [
+        ({"resume": tmp_path / "nothing"}, "resume"),
+        ({"resume": folder, "scenario": "square-8-mixed"}, "scenario"),
+        ({"resume": folder, "seed": 1}, "seed"),
+        ({"resume": folder, "env": {**FAST_ENV, "big_loss": 20}}, "env.big_loss"),
+        ({"resume": folder, "name": "other"}, "name"),
+    ]
+    for given, field in cases:
+        options = {"env": FAST_ENV, **given}
+        with pytest.raises(ScenarioError) as error:
+            train("maskable-ppo", timesteps=16, progress=False, **options)
+        assert error.value.field == field, given
+    with pytest.raises(ScenarioError) as error:
+        train("ppo", timesteps=16, progress=False, env=FAST_ENV, resume=folder)
+    assert error.value.field == "algo"
+    assert read_config(folder).timesteps == 16
