@@ -167,11 +167,27 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         invalid_action: ``"raise"`` (a masked action is an error naming it) or
             ``"keep"`` (it keeps the current edge and counts in
             ``infos[agent]["invalid"]``), for learners that cannot mask.
+        only_deciding: ``False`` (default): every step observes every robot
+            and wants an action from each, the non-deciding ones' being
+            ``keep``. ``True``: a step observes, and wants actions from, only
+            the robots with a pending decision (RLlib's ``MultiAgentEnv``
+            allows agents absent from a step), so a learner's samples are
+            all real choices rather than mostly forced ``keep``s; see below.
         **options: As :class:`TargetReassignmentEnv`.
 
     When several robots decide in one step their choices are applied in id
     order, each checked against the graph the earlier ones left; a choice
     that an earlier one made illegal keeps the current edge (``conflict``).
+
+    With ``only_deciding``, an agent's reward is the team's reward accrued
+    from its decision to its next one, paid with its next observation: the
+    return of its own choice, as in :class:`TargetReassignmentEnv`, whatever
+    the others did in between (the team's reward before an agent's first
+    decision is paid to no one). When the episode ends, every agent that has
+    decided in it gets a last observation (only ``keep`` allowed) and the
+    reward owed to it; ``terminations``, ``truncations`` and ``infos`` then
+    name every agent. ``self.agents`` stays the live agents;
+    :attr:`acting` are those the last step observed.
     """
 
     metadata: ClassVar[dict[str, Any]] = {**_METADATA, "name": "target_reassignment_v0"}
@@ -182,11 +198,17 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         course: Any = None,
         render_mode: str | None = None,
         invalid_action: str = "raise",
+        only_deciding: bool = False,
         **options: Any,
     ) -> None:
+        if not isinstance(only_deciding, bool):
+            raise ScenarioError("only_deciding", f"expected True or False, got {only_deciding!r}")
         self.invalid_action = invalid_action
+        self.only_deciding = only_deciding
         self.process = _process(scenario, course, render_mode, invalid_action, options)
         self._carry = 0.0
+        self._owed: dict[str, float] = {}
+        self.acting: list[str] = []
         p = self.process
         self.possible_agents = list(p.names)
         self.agents: list[str] = []
@@ -212,11 +234,14 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
     def _deciding(self) -> set[int]:
         return {v for v, _ in self.process.pending}
 
-    def _observe(self) -> dict[str, dict[str, np.ndarray]]:
+    def _observe(self, only: set[str] | None = None) -> dict[str, dict[str, np.ndarray]]:
+        """The observations of every agent, or of the agents ``only``."""
         p = self.process
         deciding = self._deciding()
         out: dict[str, dict[str, np.ndarray]] = {}
         for v, agent in enumerate(self.possible_agents):
+            if only is not None and agent not in only:
+                continue
             mask = np.zeros(p.num_slots, dtype=np.int8)
             mask[p.keep] = 1
             if v in deciding:
@@ -246,6 +271,11 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
             )
         self.agents = list(self.possible_agents)
         info = step_info(p)
+        if self.only_deciding:
+            self._owed = {}
+            self.acting = [self.possible_agents[v] for v in sorted(self._deciding())]
+            return self._observe(set(self.acting)), {a: dict(info) for a in self.acting}
+        self.acting = list(self.agents)
         return self._observe(), {a: dict(info) for a in self.agents}
 
     def step(
@@ -261,9 +291,11 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         p = self.process
         if not self.agents:
             raise ScenarioError("step", "the episode is over; call reset()")
-        missing = [a for a in self.agents if a not in actions]
+        missing = [a for a in self.acting if a not in actions]
         if missing:
             raise ScenarioError("actions", f"missing an action for {missing[0]!r}")
+        if self.only_deciding:  # the agents not asked keep their edge
+            actions = {**dict.fromkeys(self.agents, p.keep), **actions}
         deciding = sorted(self._deciding())
         flags: dict[str, dict[str, bool]] = {a: {} for a in self.agents}
         masks = {v: p.mask(v) for v in deciding}
@@ -292,6 +324,8 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         p.pending.clear()
         reward = self._carry + p.advance()
         self._carry = 0.0
+        if self.only_deciding:
+            return self._step_deciding([self.possible_agents[v] for v in deciding], reward, flags)
         observations = self._observe()
         info = step_info(p)
         agents = list(self.agents)
@@ -301,6 +335,44 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         infos = {a: {**info, **flags[a]} for a in agents}
         if p.done:
             self.agents = []
+        return observations, rewards, terminations, truncations, infos
+
+    def _step_deciding(
+        self, decided: list[str], reward: float, flags: dict[str, dict[str, bool]]
+    ) -> tuple[
+        dict[str, dict[str, np.ndarray]],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        """The rest of :meth:`step` with ``only_deciding``: who is observed and what is owed.
+
+        ``decided`` chose in this step; ``reward`` is the team's reward of the
+        env steps since. It is owed to every agent that has decided in the
+        episode, and paid when the agent is next observed.
+        """
+        p = self.process
+        for agent in decided:
+            self._owed[agent] = 0.0
+        for agent in self._owed:
+            self._owed[agent] += float(reward)
+        info = step_info(p)
+        if p.done:
+            observed = [a for a in self.possible_agents if a in self._owed]
+            named = list(self.agents)
+        else:
+            observed = [self.possible_agents[v] for v in sorted(self._deciding())]
+            named = observed
+        observations = self._observe(set(observed))
+        rewards = {a: self._owed.pop(a, 0.0) for a in observed}
+        terminations = dict.fromkeys(named, p.finished)
+        truncations = dict.fromkeys(named, p.truncated)
+        infos = {a: {**info, **flags.get(a, {})} for a in named}
+        self.acting = [] if p.done else observed
+        if p.done:
+            self.agents = []
+            self._owed = {}
         return observations, rewards, terminations, truncations, infos
 
     def render(self) -> Any:

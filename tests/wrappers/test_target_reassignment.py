@@ -785,3 +785,59 @@ def test_gymnasium_make_passes_the_render_mode() -> None:
     env = gymnasium.make("formation_env/TargetReassignment-v0", render_mode="rgb_array")
     env.reset(seed=0)
     assert env.render().ndim == 3
+
+
+def test_only_deciding_observes_the_deciders_and_pays_each_its_own_reward() -> None:
+    options: dict[str, Any] = {"big_loss": BIG, "max_cycles": 400}
+    full = ParallelTargetReassignmentEnv("stairs-9-type4", **options)
+    lean = ParallelTargetReassignmentEnv("stairs-9-type4", only_deciding=True, **options)
+    seen, _ = full.reset(seed=1)
+    observations, infos = lean.reset(seed=1)
+    keep = full.process.keep
+    rng = np.random.default_rng(0)
+    team: list[float] = []
+    since: dict[str, int] = {}  # the step of each agent's last decision
+    paid = Counter[str]()
+    while full.agents:
+        pending = {full.process.names[v] for v, _ in full.process.pending}
+        deciding = [a for a in full.possible_agents if a in pending]
+        assert list(observations) == deciding == lean.acting and list(infos) == deciding
+        for agent in deciding:
+            for key in ("observation", "action_mask"):
+                np.testing.assert_array_equal(observations[agent][key], seen[agent][key])
+        masks = {a: np.flatnonzero(observations[a]["action_mask"]) for a in deciding}
+        choice = {a: int(rng.choice(masks[a])) for a in deciding}
+        seen, team_rewards, *_ = full.step({**dict.fromkeys(full.agents, keep), **choice})
+        observations, rewards, terminations, truncations, infos = lean.step(choice)
+        team.append(next(iter(team_rewards.values())))
+        since.update(dict.fromkeys(deciding, len(team) - 1))
+        assert set(rewards) == set(observations)
+        for agent, reward in rewards.items():
+            owed = sum(team[since[agent] :]) if agent in since else 0.0
+            assert reward == pytest.approx(owed), agent
+            paid[agent] += reward
+    # the end: a last observation for every agent that decided; everyone is named done
+    assert not lean.agents and set(observations) == set(since)
+    assert set(terminations) == set(truncations) == set(infos) == set(lean.possible_agents)
+    assert all(truncations.values()) or all(terminations.values())
+    assert all(observations[a]["action_mask"][keep] == 1 for a in observations)
+    assert full.process.metrics() == lean.process.metrics()
+    assert len(since) >= 2 and sum(paid.values()) != 0.0
+
+
+def test_only_deciding_wants_actions_from_the_deciders_alone() -> None:
+    env = ParallelTargetReassignmentEnv(big_loss=BIG, max_cycles=400, only_deciding=True)
+    observations, _ = env.reset(seed=0)
+    p = env.process
+    (deciding,) = observations
+    idle = p.env.leader  # the leader never decides
+    with pytest.raises(ScenarioError, match="missing"):
+        env.step({})
+    with pytest.raises(ScenarioError, match=rf"actions\['{idle}'\].*masked"):
+        env.step({deciding: p.keep, idle: 0 if p.names.index(idle) else 1})
+    assert p.decisions == 0
+    env.step({deciding: p.keep, idle: p.keep})  # an idle agent may say keep
+    assert p.decisions == 1
+    with pytest.raises(ScenarioError) as error:
+        ParallelTargetReassignmentEnv(only_deciding="yes")
+    assert error.value.field == "only_deciding"
