@@ -17,8 +17,9 @@ action-masking module was not used: in 2.61 it is an example
 library, expects a different key (``"observations"``), and its class would be
 needed again to load a checkpoint.
 
-A model directory holds ``checkpoint/`` (``Algorithm.save_to_path``) and
-``config.json``. The shared module is
+A model directory holds ``checkpoint/`` (``Algorithm.save_to_path``),
+``config.json`` and, with tensorboard installed, ``tb/`` (the returns and
+losses of every training iteration, by env steps sampled). The shared module is
 ``checkpoint/learner_group/learner/rl_module/shared``.
 
 Ray is imported on first use. Training starts a local Ray instance (2 CPUs,
@@ -33,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import importlib.util
 import json
 import time
 from collections.abc import Mapping
@@ -67,10 +69,19 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "lr": 3e-4,
     "gamma": 0.99,
     "num_env_runners": 0,
+    "only_deciding": False,
 }
 """``algo_options`` of :func:`train_rllib` and their defaults (small, for a
 2-core CPU; the batch is capped at ``timesteps`` and the minibatch at the batch
-unless given). Batch sizes count env steps (decisions)."""
+unless given). Batch sizes count env steps (decisions). ``only_deciding``
+steps the env with ``only_deciding=True``
+(:class:`~formation_env.wrappers.target_reassignment.ParallelTargetReassignmentEnv`):
+the samples are the deciding robots' choices only, not every robot's forced
+``keep`` as well."""
+
+TENSORBOARD = "tb"
+"""Subdirectory of a model directory with the training's TensorBoard scalars
+(when tensorboard is installed)."""
 
 HIDDEN_LAYERS = [64, 64]
 """Hidden layers of the policy and value networks (those of stable-baselines3's PPO)."""
@@ -152,6 +163,7 @@ def _parallel_env(env_config: Mapping[str, Any]) -> _FlatObservations:
             env_config["scenario"],
             env_config["course"],
             invalid_action="keep",
+            only_deciding=bool(env_config.get("only_deciding", False)),
             **env_config["env"],
         )
     )
@@ -181,6 +193,10 @@ def _options(config: TrainConfig, algo_options: Mapping[str, Any]) -> dict[str, 
         least = 0 if key == "num_env_runners" else 1
         if isinstance(value, bool) or not isinstance(value, int) or value < least:
             raise ScenarioError(key, f"expected a whole number >= {least}, got {value!r}")
+    if not isinstance(options["only_deciding"], bool):
+        raise ScenarioError(
+            "only_deciding", f"expected true or false, got {options['only_deciding']!r}"
+        )
     for key in ("lr", "gamma"):
         value = options[key]
         if isinstance(value, bool) or not isinstance(value, int | float) or value <= 0:
@@ -247,7 +263,12 @@ def train_rllib(
             setting, or Ray RLlib is not installed (field ``algo``).
     """
     options = _options(config, algo_options)
-    env_config = {"scenario": config.scenario, "course": config.course, "env": dict(config.env)}
+    env_config = {
+        "scenario": config.scenario,
+        "course": config.course,
+        "env": dict(config.env),
+        "only_deciding": options["only_deciding"],
+    }
     _parallel_env(env_config).close()  # bad scenario or settings: fail before Ray starts
     tune_registry = _ray("ray.tune.registry")
     ppo = _ray("ray.rllib.algorithms.ppo")
@@ -274,14 +295,18 @@ def train_rllib(
         disable = None if progress is None else not progress
         with tqdm(total=config.timesteps, desc="rllib-ppo", unit="step", disable=disable) as bar:
             sampled = 0
+            scalars: list[tuple[int, dict[str, float]]] = []
             while sampled < config.timesteps:
-                sampled = _sampled(algo.train())
+                result = algo.train()
+                sampled = _sampled(result)
+                scalars.append((sampled, _scalars(result)))
                 bar.update(min(sampled, config.timesteps) - bar.n)
         done = dataclasses.replace(
             config, timesteps=sampled, train_time_s=round(time.perf_counter() - start, 3)
         )
         with new_directory(folder, "out") as tmp:
             algo.save_to_path(str((tmp / CHECKPOINT).resolve()))
+            _write_tensorboard(scalars, tmp / TENSORBOARD)
             text = json.dumps(done.to_json(), indent=2, allow_nan=False)
             (tmp / "config.json").write_text(text + "\n")
     finally:
@@ -289,6 +314,45 @@ def train_rllib(
         algo.stop()
         _remove_if_empty(logdir)
     return folder
+
+
+def _scalars(result: Mapping[str, Any]) -> dict[str, float]:
+    """The numbers of a result of ``Algorithm.train()`` worth a curve, by TensorBoard tag.
+
+    The env runners' top-level numbers (returns, episode lengths, steps
+    sampled) and each module's learner numbers (losses, entropy, KL).
+    """
+    out: dict[str, float] = {}
+    groups = [("env_runners", result.get("env_runners", {}))]
+    groups += [(f"learners/{k}", v) for k, v in result.get("learners", {}).items()]
+    for prefix, values in groups:
+        if not isinstance(values, Mapping):
+            continue
+        for key, value in values.items():
+            number = isinstance(value, int | float) and not isinstance(value, bool)
+            if number and np.isfinite(value):
+                out[f"{prefix}/{key}"] = float(value)
+    return out
+
+
+def _write_tensorboard(scalars: list[tuple[int, dict[str, float]]], folder: Path) -> None:
+    """Write ``scalars`` (env steps sampled, tag: value) as TensorBoard events into ``folder``.
+
+    RLlib's own loggers write elsewhere (``~/ray_results``) and need
+    ``tensorboardX``; this puts the curves in the model directory, as SB3's are.
+    Nothing is written without tensorboard.
+    """
+    if importlib.util.find_spec("tensorboard") is None:
+        return
+    from torch.utils.tensorboard import SummaryWriter
+
+    writer = SummaryWriter(log_dir=str(folder))
+    try:
+        for step, values in scalars:
+            for tag, value in values.items():
+                writer.add_scalar(tag, value, step)
+    finally:
+        writer.close()
 
 
 def _remove_if_empty(logdir: Any) -> None:

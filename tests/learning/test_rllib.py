@@ -126,3 +126,24 @@ def test_bad_model_directory(tmp_path: Path) -> None:
     (tmp_path / "config.json").write_text(json.dumps({"algo": "rllib-ppo", "scenario": "x"}))
     with pytest.raises(ScenarioError, match="model"):
         load_policy(tmp_path)
+
+
+def test_training_writes_tensorboard_scalars(model: Path) -> None:
+    pytest.importorskip("tensorboard")
+    assert list((model / "tb").glob("events.out.tfevents.*"))
+
+
+def test_training_on_the_deciding_robots_only(ray_session: None, tmp_path: Path) -> None:
+    folder = train("rllib-ppo", "aibo-diamond", timesteps=100, out=tmp_path, progress=False,
+                   env=FAST_ENV, only_deciding=True, train_batch_size_per_learner=100,
+                   minibatch_size=50, num_epochs=1)  # fmt: skip
+    assert read_config(folder).timesteps >= 100
+    policy = load_policy(folder)
+    env = ParallelTargetReassignmentEnv("aibo-diamond", only_deciding=True, **FAST_ENV)
+    observations, _ = env.reset(seed=2)
+    for agent, obs in observations.items():
+        mask = obs["action_mask"].astype(bool)
+        assert mask[policy.choose(obs["observation"], mask)], agent
+    with pytest.raises(ScenarioError) as error:
+        train("rllib-ppo", timesteps=10, out=tmp_path, name="bad", only_deciding="yes")
+    assert error.value.field == "only_deciding"
