@@ -178,6 +178,7 @@ def run_policy(
             )
         )
         return {"kind": kind, **row}
+    from formation_env.wrappers.play import play
     from formation_env.wrappers.reassignment import Reassignment, choose
 
     process = Reassignment(
@@ -196,14 +197,13 @@ def run_policy(
         _check_model(policy, trained_on or str(scenario))
         learned = load_policy(policy)
     rng = np.random.default_rng(seed)
-    process.reset(seed)
-    while not process.done:
+
+    def pick(p: Reassignment) -> int:
         if learned is not None:
-            slot = learned.choose(process.observation(), process.mask())
-        else:
-            slot = choose(policy, process, rng)
-        process.apply(slot)
-        process.advance()
+            return int(learned.choose(p.observation(), p.mask()))
+        return int(choose(policy, p, rng))
+
+    play(process, pick, seed)
     metrics = process.metrics()
     row = {
         "kind": kind,

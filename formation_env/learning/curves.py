@@ -50,15 +50,13 @@ def held_out_scores(
     slot from its observation and mask, under the reassignment process of
     ``config`` (scenario, course and env options).
     """
+    from formation_env.wrappers.play import play
     from formation_env.wrappers.reassignment import Reassignment
 
     process = Reassignment(config.scenario, config.course, **dict(config.env))
     connected, formation, returns = [], [], []
     for k in range(episodes):
-        total = process.reset(seed + k)
-        while not process.done:
-            process.apply(choose(process.observation(), process.mask()))
-            total += process.advance()
+        total = play(process, lambda p: choose(p.observation(), p.mask()), seed + k)
         metrics = process.metrics()
         connected.append(metrics["connected_pct"])
         formation.append(metrics["formation_pct_both"])

@@ -60,6 +60,7 @@ def run_learned(
     Raises:
         ScenarioError: Not a model, another scenario than the model's, or a bad setting, named.
     """
+    from formation_env.wrappers.play import play
     from formation_env.wrappers.reassignment import Reassignment
 
     config = read_config(model)
@@ -87,10 +88,7 @@ def run_learned(
     frames: list[np.ndarray] = []
     if video is not None:
         process.on_step = lambda: frames.append(process.env.render())
-    process.reset(seed)
-    while not process.done:
-        process.apply(learned.choose(process.observation(), process.mask()))
-        process.advance()
+    play(process, lambda p: learned.choose(p.observation(), p.mask()), seed)
     if video is not None:
         write_video(video, frames, process.env.metadata["render_fps"])
     metrics = process.metrics()

@@ -841,3 +841,26 @@ def test_only_deciding_wants_actions_from_the_deciders_alone() -> None:
     with pytest.raises(ScenarioError) as error:
         ParallelTargetReassignmentEnv(only_deciding="yes")
     assert error.value.field == "only_deciding"
+
+
+def test_play_runs_an_episode_and_returns_the_envs_return() -> None:
+    from formation_env.wrappers.play import play
+
+    process = _process("aibo-diamond")
+    chosen: list[int] = []
+
+    def first_legal(p: Reassignment) -> int:
+        chosen.append(int(np.flatnonzero(p.mask())[0]))
+        return chosen[-1]
+
+    total = play(process, first_legal, 3)
+    assert process.done and chosen
+    env = TargetReassignmentEnv("aibo-diamond", big_loss=BIG, max_cycles=450)
+    env.reset(seed=3)
+    returns, done = 0.0, False
+    for slot in chosen:
+        assert not done
+        _, reward, terminated, truncated, _ = env.step(slot)
+        returns += reward
+        done = terminated or truncated
+    assert done and total == pytest.approx(returns)
