@@ -110,7 +110,8 @@ def add_training_commands(sub: Any) -> None:
         "--num-envs",
         type=int,
         help="maskable-ppo, ppo: env copies stepped per rollout step (default 1); maskable-ppo "
-        "steps that many teams as one batch (formation_env.learning.batch_vec_env)",
+        "steps that many teams as one batch (formation_env.learning.batch_vec_env), and so "
+        "does rllib-ppo in each env runner (formation_env.learning.rllib_batch)",
     )
     train.add_argument("--ray-address", help="rllib-ppo: join this Ray cluster")
     train.add_argument(

@@ -22,6 +22,12 @@ A model directory holds ``checkpoint/`` (``Algorithm.save_to_path``),
 losses of every training iteration, by env steps sampled). The shared module is
 ``checkpoint/learner_group/learner/rl_module/shared``.
 
+With ``n_envs`` > 1 (``formation-env train --algo rllib-ppo --num-envs B``)
+RLlib trains a single-agent PPO on the batched core instead
+(:mod:`formation_env.learning.rllib_batch`: ``B`` teams per env runner, one
+step per decision); the module is then ``.../rl_module/default_policy``,
+which :func:`load_rllib` finds as well.
+
 Ray is imported on first use. Training starts a local Ray instance (2 CPUs,
 no dashboard) unless one is running or ``ray_address`` names a cluster, and
 leaves it running for later calls (``ray.shutdown()`` ends it). Sampling runs
@@ -70,6 +76,7 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "gamma": 0.99,
     "num_env_runners": 0,
     "only_deciding": False,
+    "n_envs": 1,
 }
 """``algo_options`` of :func:`train_rllib` and their defaults (small, for a
 2-core CPU; the batch is capped at ``timesteps`` and the minibatch at the batch
@@ -77,7 +84,18 @@ unless given). Batch sizes count env steps (decisions). ``only_deciding``
 steps the env with ``only_deciding=True``
 (:class:`~formation_env.wrappers.target_reassignment.ParallelTargetReassignmentEnv`):
 the samples are the deciding robots' choices only, not every robot's forced
-``keep`` as well."""
+``keep`` as well. ``n_envs`` > 1 trains on the batched core instead: each env
+runner steps ``n_envs`` teams of one
+:class:`~formation_env.learning.rllib_batch.GymBatchReassignment`, a
+single-agent env whose step is the deciding robot's choice (the same
+observation as a robot's in the parallel env), so one policy, module
+:data:`BATCH_MODULE_ID`, learns from the decisions alone."""
+
+BATCH_ENV_NAME = "formation_env_batch_reassignment"
+"""Name under which the batched reassignment vector env is registered with Ray Tune."""
+
+BATCH_MODULE_ID = "default_policy"
+"""Id of the module of a single-agent (``n_envs`` > 1) run: RLlib's default."""
 
 TENSORBOARD = "tb"
 """Subdirectory of a model directory with the training's TensorBoard scalars
@@ -188,7 +206,7 @@ def _options(config: TrainConfig, algo_options: Mapping[str, Any]) -> dict[str, 
                 key, f"unknown rllib-ppo option; expected one of {', '.join(DEFAULT_OPTIONS)}"
             )
     options = {**DEFAULT_OPTIONS, **algo_options}
-    for key in (*_COUNTS, "num_env_runners"):
+    for key in (*_COUNTS, "num_env_runners", "n_envs"):
         value = options[key]
         least = 0 if key == "num_env_runners" else 1
         if isinstance(value, bool) or not isinstance(value, int) or value < least:
@@ -210,6 +228,10 @@ def _options(config: TrainConfig, algo_options: Mapping[str, Any]) -> dict[str, 
     if "minibatch_size" not in algo_options:
         options["minibatch_size"] = min(
             options["minibatch_size"], options["train_batch_size_per_learner"]
+        )
+    if options["n_envs"] > 1 and options["only_deciding"]:
+        raise ScenarioError(
+            "only_deciding", "n_envs > 1 trains on the deciding robots alone already; drop it"
         )
     if options["minibatch_size"] > options["train_batch_size_per_learner"]:
         raise ScenarioError(
@@ -275,12 +297,17 @@ def train_rllib(
     tqdm = importlib.import_module("tqdm").tqdm
     _init_ray(ray_address)
     tune_registry.register_env(ENV_NAME, _make_env)
+    if options["n_envs"] > 1:
+        algo_config = _batched(ppo.PPOConfig(), env_config, options)
+    else:
+        algo_config = (
+            ppo.PPOConfig()
+            .environment(ENV_NAME, env_config=env_config)
+            .multi_agent(policies={MODULE_ID}, policy_mapping_fn=_shared)
+            .env_runners(num_env_runners=options["num_env_runners"])
+        )
     algo_config = (
-        ppo.PPOConfig()
-        .environment(ENV_NAME, env_config=env_config)
-        .multi_agent(policies={MODULE_ID}, policy_mapping_fn=_shared)
-        .env_runners(num_env_runners=options["num_env_runners"])
-        .training(**{key: options[key] for key in (*_COUNTS, "lr", "gamma")})
+        algo_config.training(**{key: options[key] for key in (*_COUNTS, "lr", "gamma")})
         .rl_module(model_config={"fcnet_hiddens": HIDDEN_LAYERS})
         .debugging(seed=config.seed)
     )
@@ -314,6 +341,18 @@ def train_rllib(
         algo.stop()
         _remove_if_empty(logdir)
     return folder
+
+
+def _batched(algo_config: Any, env_config: dict[str, Any], options: Mapping[str, Any]) -> Any:
+    """``algo_config`` single-agent, on ``n_envs`` teams of the batched core per env runner."""
+    from formation_env.learning.rllib_batch import make_batch_env
+
+    _ray("ray.tune.registry").register_env(BATCH_ENV_NAME, make_batch_env)
+    return algo_config.environment(BATCH_ENV_NAME, env_config=env_config).env_runners(
+        num_env_runners=options["num_env_runners"],
+        num_envs_per_env_runner=options["n_envs"],
+        gym_env_vectorize_mode="vector_entry_point",
+    )
 
 
 def _scalars(result: Mapping[str, Any]) -> dict[str, float]:
@@ -408,6 +447,9 @@ def load_rllib(folder: Path, config: TrainConfig) -> RLlibPolicy:
         ScenarioError: Ray RLlib is missing or the checkpoint does not load (field ``model``).
     """
     path = Path(folder, CHECKPOINT, *MODULE_PATH)
+    single = Path(folder, CHECKPOINT, *MODULE_PATH[:-1], BATCH_MODULE_ID)
+    if not path.is_dir() and single.is_dir():  # trained with n_envs > 1
+        path = single
     try:
         torch = importlib.import_module("torch")
         rl_module = importlib.import_module("ray.rllib.core.rl_module.rl_module")

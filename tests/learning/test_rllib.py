@@ -147,3 +147,22 @@ def test_training_on_the_deciding_robots_only(ray_session: None, tmp_path: Path)
     with pytest.raises(ScenarioError) as error:
         train("rllib-ppo", timesteps=10, out=tmp_path, name="bad", only_deciding="yes")
     assert error.value.field == "only_deciding"
+
+
+def test_training_on_the_batched_core(ray_session: None, tmp_path: Path) -> None:
+    folder = train("rllib-ppo", "aibo-diamond", timesteps=64, out=tmp_path, progress=False,
+                   env=FAST_ENV, n_envs=4, train_batch_size_per_learner=64,
+                   minibatch_size=32, num_epochs=1)  # fmt: skip
+    assert read_config(folder).timesteps >= 64
+    assert (
+        folder / "checkpoint" / "learner_group" / "learner" / "rl_module" / "default_policy"
+    ).is_dir()
+    policy = load_policy(folder)
+    env = ParallelTargetReassignmentEnv("aibo-diamond", only_deciding=True, **FAST_ENV)
+    observations, _ = env.reset(seed=2)
+    for obs in observations.values():
+        mask = obs["action_mask"].astype(bool)
+        assert mask[policy.choose(obs["observation"], mask)]
+    with pytest.raises(ScenarioError) as error:
+        train("rllib-ppo", timesteps=10, out=tmp_path, name="bad", n_envs=2, only_deciding=True)
+    assert error.value.field == "only_deciding"
