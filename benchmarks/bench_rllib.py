@@ -22,8 +22,10 @@ same run. The settings are ``formation_env.learning.DEFAULT_ENV`` (big loss
 every 5 steps and cuts episodes to 400 steps.
 
 Also printed: the share of forced ``keep`` samples (a robot with nothing to
-choose) in the parallel PettingZoo env, over 3 episodes of random legal
-choices, with every robot an agent and with ``only_deciding=True``.
+choose) in the parallel PettingZoo env, over 3 episodes (at most 1000 steps)
+of random legal choices on three scenarios, with every robot an agent, with
+``only_deciding=True``, and with ``auto_keep=True`` as well. ``--forced-only``
+prints only those.
 
 Torch runs on one thread (``OMP_NUM_THREADS=1``).
 """
@@ -92,12 +94,12 @@ def _steps(result: dict[str, Any]) -> float:
     return float(runners.get("num_env_steps_sampled_lifetime", 0))
 
 
-def forced_share(env: dict[str, Any], only_deciding: bool, episodes: int = 3) -> tuple[int, float]:
+def forced_share(
+    scenario: str, env: dict[str, Any], mode: dict[str, bool], episodes: int = 3
+) -> tuple[int, float]:
     from formation_env.wrappers.target_reassignment import ParallelTargetReassignmentEnv
 
-    par = ParallelTargetReassignmentEnv(
-        SCENARIO, invalid_action="keep", only_deciding=only_deciding, **env
-    )
+    par = ParallelTargetReassignmentEnv(scenario, invalid_action="keep", **mode, **env)
     rng = np.random.default_rng(0)
     samples = forced = 0
     for episode in range(episodes):
@@ -119,11 +121,15 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=2, help="timed training iterations")
     parser.add_argument("--batch", type=int, default=512, help="env steps per iteration")
     parser.add_argument("--sizes", default="16", help="batch sizes B, e.g. 4,16")
+    parser.add_argument("--forced-only", action="store_true", help="only the forced-keep shares")
     args = parser.parse_args()
     env = dict(DEFAULT_ENV)
     if args.quick:
         env.update(decision_interval=5, max_cycles=400)
 
+    if args.forced_only:
+        _forced(env)
+        return
     import ray
 
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
@@ -141,10 +147,21 @@ def main() -> None:
             print(f"| {label} | {runners} | {value:.1f} | {value / base:.2f} |", flush=True)
     finally:
         ray.shutdown()
-    for only in (False, True):
-        samples, share = forced_share(env, only)
-        label = "only_deciding" if only else "every robot"
-        print(f"parallel env, {label}: {samples} samples, {share:.1f}% forced keep")
+    _forced(env)
+
+
+def _forced(env: dict[str, Any]) -> None:
+    modes: dict[str, dict[str, bool]] = {
+        "every robot": {},
+        "only_deciding": {"only_deciding": True},
+        "only_deciding + auto_keep": {"only_deciding": True, "auto_keep": True},
+    }
+    short = {**env, "max_cycles": min(int(env["max_cycles"]), 1000)}
+    print(f"forced keep samples, 3 episodes of random legal choices, {short}:")
+    for scenario in (SCENARIO, "square-8-mixed", "stairs-9-type4"):
+        for label, mode in modes.items():
+            samples, share = forced_share(scenario, short, mode)
+            print(f"  {scenario}, {label}: {samples} samples, {share:.1f}% forced keep")
 
 
 if __name__ == "__main__":

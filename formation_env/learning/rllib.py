@@ -76,6 +76,7 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "gamma": 0.99,
     "num_env_runners": 0,
     "only_deciding": False,
+    "auto_keep": False,
     "n_envs": 1,
 }
 """``algo_options`` of :func:`train_rllib` and their defaults (small, for a
@@ -84,8 +85,9 @@ unless given). Batch sizes count env steps (decisions). ``only_deciding``
 steps the env with ``only_deciding=True``
 (:class:`~formation_env.wrappers.target_reassignment.ParallelTargetReassignmentEnv`):
 the samples are the deciding robots' choices only, not every robot's forced
-``keep`` as well. ``n_envs`` > 1 trains on the batched core instead: each env
-runner steps ``n_envs`` teams of one
+``keep`` as well; ``auto_keep`` (with ``only_deciding``) also leaves out the
+deciding robots whose only legal choice is ``keep``. ``n_envs`` > 1 trains on
+the batched core instead: each env runner steps ``n_envs`` teams of one
 :class:`~formation_env.learning.rllib_batch.GymBatchReassignment`, a
 single-agent env whose step is the deciding robot's choice (the same
 observation as a robot's in the parallel env), so one policy, module
@@ -182,6 +184,7 @@ def _parallel_env(env_config: Mapping[str, Any]) -> _FlatObservations:
             env_config["course"],
             invalid_action="keep",
             only_deciding=bool(env_config.get("only_deciding", False)),
+            auto_keep=bool(env_config.get("auto_keep", False)),
             **env_config["env"],
         )
     )
@@ -211,10 +214,9 @@ def _options(config: TrainConfig, algo_options: Mapping[str, Any]) -> dict[str, 
         least = 0 if key == "num_env_runners" else 1
         if isinstance(value, bool) or not isinstance(value, int) or value < least:
             raise ScenarioError(key, f"expected a whole number >= {least}, got {value!r}")
-    if not isinstance(options["only_deciding"], bool):
-        raise ScenarioError(
-            "only_deciding", f"expected true or false, got {options['only_deciding']!r}"
-        )
+    for key in ("only_deciding", "auto_keep"):
+        if not isinstance(options[key], bool):
+            raise ScenarioError(key, f"expected true or false, got {options[key]!r}")
     for key in ("lr", "gamma"):
         value = options[key]
         if isinstance(value, bool) or not isinstance(value, int | float) or value <= 0:
@@ -229,10 +231,9 @@ def _options(config: TrainConfig, algo_options: Mapping[str, Any]) -> dict[str, 
         options["minibatch_size"] = min(
             options["minibatch_size"], options["train_batch_size_per_learner"]
         )
-    if options["n_envs"] > 1 and options["only_deciding"]:
-        raise ScenarioError(
-            "only_deciding", "n_envs > 1 trains on the deciding robots alone already; drop it"
-        )
+    for key in ("only_deciding", "auto_keep"):
+        if options["n_envs"] > 1 and options[key]:
+            raise ScenarioError(key, "not an option of n_envs > 1 (the batched single-agent env)")
     if options["minibatch_size"] > options["train_batch_size_per_learner"]:
         raise ScenarioError(
             "minibatch_size",
@@ -290,6 +291,7 @@ def train_rllib(
         "course": config.course,
         "env": dict(config.env),
         "only_deciding": options["only_deciding"],
+        "auto_keep": options["auto_keep"],
     }
     _parallel_env(env_config).close()  # bad scenario or settings: fail before Ray starts
     tune_registry = _ray("ray.tune.registry")

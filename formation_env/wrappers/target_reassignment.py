@@ -173,6 +173,10 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
             the robots with a pending decision (RLlib's ``MultiAgentEnv``
             allows agents absent from a step), so a learner's samples are
             all real choices rather than mostly forced ``keep``s; see below.
+        auto_keep: With ``only_deciding``: a pending decision whose mask
+            allows only ``keep`` is applied (``keep``) without asking, so no
+            step observes a robot that has nothing to choose (those
+            decisions still count in ``decisions``).
         **options: As :class:`TargetReassignmentEnv`.
 
     When several robots decide in one step their choices are applied in id
@@ -199,12 +203,18 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         render_mode: str | None = None,
         invalid_action: str = "raise",
         only_deciding: bool = False,
+        auto_keep: bool = False,
         **options: Any,
     ) -> None:
         if not isinstance(only_deciding, bool):
             raise ScenarioError("only_deciding", f"expected True or False, got {only_deciding!r}")
+        if not isinstance(auto_keep, bool):
+            raise ScenarioError("auto_keep", f"expected True or False, got {auto_keep!r}")
+        if auto_keep and not only_deciding:
+            raise ScenarioError("auto_keep", "needs only_deciding=True")
         self.invalid_action = invalid_action
         self.only_deciding = only_deciding
+        self.auto_keep = auto_keep
         self.process = _process(scenario, course, render_mode, invalid_action, options)
         self._carry = 0.0
         self._owed: dict[str, float] = {}
@@ -261,6 +271,8 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
             if run_seed is None:
                 run_seed = int(self._rng.integers(2**31))
             self._carry = p.reset(run_seed)
+            if self.auto_keep:
+                self._carry += self._keep_forced()
             if p.pending:
                 break
             run_seed = int(self._rng.integers(2**31))
@@ -337,6 +349,28 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
             self.agents = []
         return observations, rewards, terminations, truncations, infos
 
+    def _keep_forced(self) -> float:
+        """Apply ``keep`` to the pending decisions that allow nothing else; run on if none is left.
+
+        Returns:
+            The reward of the env steps run meanwhile.
+        """
+        p = self.process
+        reward = 0.0
+        while p.pending:
+            forced = {v for v, _ in p.pending if int(p.mask(v).sum()) == 1 and p.mask(v)[p.keep]}
+            if not forced:
+                break
+            for v in sorted(forced):
+                p.apply(p.keep, v, check=False)
+                p.decisions += 1
+            left = [(v, periodic) for v, periodic in p.pending if v not in forced]
+            p.pending.clear()
+            p.pending.extend(left)
+            if not p.pending:
+                reward += p.advance()
+        return reward
+
     def _step_deciding(
         self, decided: list[str], reward: float, flags: dict[str, dict[str, bool]]
     ) -> tuple[
@@ -353,6 +387,8 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         episode, and paid when the agent is next observed.
         """
         p = self.process
+        if self.auto_keep:
+            reward += self._keep_forced()
         for agent in decided:
             self._owed[agent] = 0.0
         for agent in self._owed:

@@ -135,7 +135,8 @@ def test_training_writes_tensorboard_scalars(model: Path) -> None:
 
 def test_training_on_the_deciding_robots_only(ray_session: None, tmp_path: Path) -> None:
     folder = train("rllib-ppo", "aibo-diamond", timesteps=100, out=tmp_path, progress=False,
-                   env=FAST_ENV, only_deciding=True, train_batch_size_per_learner=100,
+                   env=FAST_ENV, only_deciding=True, auto_keep=True,
+                   train_batch_size_per_learner=100,
                    minibatch_size=50, num_epochs=1)  # fmt: skip
     assert read_config(folder).timesteps >= 100
     policy = load_policy(folder)
@@ -147,6 +148,9 @@ def test_training_on_the_deciding_robots_only(ray_session: None, tmp_path: Path)
     with pytest.raises(ScenarioError) as error:
         train("rllib-ppo", timesteps=10, out=tmp_path, name="bad", only_deciding="yes")
     assert error.value.field == "only_deciding"
+    with pytest.raises(ScenarioError) as error:
+        train("rllib-ppo", timesteps=10, out=tmp_path, name="bad", auto_keep=True)
+    assert error.value.field == "auto_keep"
 
 
 def test_training_on_the_batched_core(ray_session: None, tmp_path: Path) -> None:

@@ -864,3 +864,34 @@ def test_play_runs_an_episode_and_returns_the_envs_return() -> None:
         returns += reward
         done = terminated or truncated
     assert done and total == pytest.approx(returns)
+
+
+def test_auto_keep_asks_no_robot_that_has_nothing_to_choose() -> None:
+    options: dict[str, Any] = {"big_loss": BIG, "max_cycles": 400, "noise": "blob-bursts"}
+
+    def first(obs: dict[str, np.ndarray]) -> int:  # deterministic, and keep when that is all
+        return int(np.flatnonzero(obs["action_mask"])[0])
+
+    full = ParallelTargetReassignmentEnv("stairs-9-type4", **options)
+    seen, _ = full.reset(seed=0)
+    forced = 0
+    while full.agents:
+        pending = {full.process.names[v] for v, _ in full.process.pending}
+        forced += sum(int(seen[a]["action_mask"].sum() == 1) for a in pending)
+        seen, *_ = full.step({a: first(seen[a]) for a in full.agents})
+    lean = ParallelTargetReassignmentEnv(
+        "stairs-9-type4", only_deciding=True, auto_keep=True, **options
+    )
+    observations, _ = lean.reset(seed=0)
+    asked = 0
+    while lean.agents:
+        assert observations and all(o["action_mask"].sum() > 1 for o in observations.values())
+        asked += len(observations)
+        observations, *_ = lean.step({a: first(o) for a, o in observations.items()})
+    # the same choices, so the same episode; the forced ones were made without asking
+    assert forced > 0 and asked > 0
+    assert lean.process.decisions == full.process.decisions
+    assert lean.process.metrics() == full.process.metrics()
+    with pytest.raises(ScenarioError) as error:
+        ParallelTargetReassignmentEnv(auto_keep=True)
+    assert error.value.field == "auto_keep"
