@@ -214,24 +214,14 @@ def train(
     folder = check_output(
         Path(out) / (name or f"{algo}-{Path(str(scenario)).stem}-{seed}"), "out", directory=True
     )
-    if folder.exists() and not overwrite:
+    if folder.exists() and not overwrite and resume is None:
         raise ScenarioError(
             "out", f"{folder} exists; pass overwrite=True (--overwrite) to replace it"
         )
     config = TrainConfig(algo, str(scenario), course, settings, timesteps, seed)
-    if resume is not None:
-        if name is not None:
-            raise ScenarioError("name", "resume writes back into its own directory; give no name")
-        if algo == "rllib-ppo":
-            raise ScenarioError("resume", "rllib-ppo models cannot be resumed (SB3 algos only)")
-        previous = resumed_config(resume, config)
-        folder = model_directory(resume) or Path(resume)
-        from formation_env.learning.sb3 import train_sb3 as resume_sb3
-
-        return resume_sb3(
-            config, folder, progress=progress, log=log, resume=previous, **algo_options
-        )
     if algo == "rllib-ppo":
+        if resume is not None:
+            raise ScenarioError("resume", "rllib-ppo models cannot be resumed (SB3 algos only)")
         from formation_env.learning.rllib import train_rllib
 
         return train_rllib(
@@ -239,6 +229,14 @@ def train(
         )
     from formation_env.learning.sb3 import train_sb3
 
+    if resume is not None:  # back into the resumed directory, not out/name
+        if name is not None:
+            raise ScenarioError("name", "resume writes back into its own directory; give no name")
+        previous = resumed_config(resume, config)
+        folder = model_directory(resume) or Path(resume)
+        return train_sb3(
+            config, folder, progress=progress, log=log, resume=previous, **algo_options
+        )
     return train_sb3(config, folder, progress=progress, log=log, **algo_options)
 
 

@@ -116,10 +116,12 @@ def test_compare_refuses_a_model_of_another_scenario_before_running(
 def test_train_resume_goes_on_and_names_what_disagrees(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
-    folder = train("maskable-ppo", timesteps=16, out=tmp_path, name="m", progress=False,
+    # the default model directory under --out is the one resumed: no --overwrite needed
+    folder = train("maskable-ppo", timesteps=16, out=tmp_path, progress=False,
                    env=FAST_ENV, n_steps=16, batch_size=16)  # fmt: skip
     base = ["train", "--algo", "maskable-ppo", "--timesteps", "16", "--max-cycles", "400",
-            "--decision-interval", "5", "--resume", str(folder), "--no-progress"]  # fmt: skip
+            "--decision-interval", "5", "--out", str(tmp_path),
+            "--resume", str(folder), "--no-progress"]  # fmt: skip
     status, out, err = _cli(capsys, *base, "--big-loss", "20")
     assert status == 2 and out == ""
     assert err.count("\n") == 1 and err.startswith("formation-env: error: --big-loss:")
