@@ -117,8 +117,8 @@ def add_training_commands(sub: Any) -> None:
     train.add_argument(
         "--resume",
         metavar="DIR",
-        help="maskable-ppo, ppo: go on training the model directory DIR for --timesteps more, "
-        "from its latest model or checkpoint, with the same settings (written back into DIR)",
+        help="go on training the model directory DIR for --timesteps more, from its latest "
+        "model or checkpoint, with the same settings (written back into DIR)",
     )
     add_progress(train)
     train.add_argument(

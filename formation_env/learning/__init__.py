@@ -190,7 +190,6 @@ def train(
             not used). Its ``config.json`` must agree with ``algo``,
             ``scenario``, ``course``, ``env`` and ``seed``; ``config.json``
             then records the timesteps and training time of both runs together.
-            ``maskable-ppo`` and ``ppo`` only.
         **algo_options: Passed to the algorithm (e.g. ``n_steps``, ``learning_rate``;
             when resuming, they replace the saved model's settings).
 
@@ -220,9 +219,20 @@ def train(
         )
     config = TrainConfig(algo, str(scenario), course, settings, timesteps, seed)
     if algo == "rllib-ppo":
-        if resume is not None:
-            raise ScenarioError("resume", "rllib-ppo models cannot be resumed (SB3 algos only)")
         from formation_env.learning.rllib import train_rllib
+
+        if resume is not None:  # back into the resumed directory, not out/name
+            if name is not None:
+                raise ScenarioError("name", "resume writes back into its own directory")
+            previous = resumed_config(resume, config)
+            return train_rllib(
+                config,
+                model_directory(resume) or Path(resume),
+                progress=progress,
+                ray_address=ray_address,
+                resume=previous,
+                **algo_options,
+            )
 
         return train_rllib(
             config, folder, progress=progress, ray_address=ray_address, **algo_options

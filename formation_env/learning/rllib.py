@@ -42,8 +42,9 @@ import dataclasses
 import importlib
 import importlib.util
 import json
+import shutil
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -267,6 +268,7 @@ def train_rllib(
     folder: Path,
     progress: bool | None = True,
     ray_address: str | None = None,
+    resume: TrainConfig | None = None,
     **algo_options: Any,
 ) -> Path:
     """Train multi-agent PPO with one shared policy and write the model directory ``folder``.
@@ -276,6 +278,12 @@ def train_rllib(
         folder: Model directory to write (replaced if it exists).
         progress: Show a progress bar of the env steps sampled (``None``: on a terminal only).
         ray_address: A Ray cluster to join (default: a local instance).
+        resume: The config of ``folder``, a model directory to go on training
+            (checked by :func:`~formation_env.learning.resumed_config`): the
+            algorithm is restored from its checkpoint (weights, optimizer,
+            step counts), trained ``config.timesteps`` more and saved back
+            into ``folder``; ``algo_options`` must build the same modules
+            (``n_envs`` 1 or more than 1, as the first run).
         **algo_options: Keys of :data:`DEFAULT_OPTIONS`.
 
     Returns:
@@ -321,19 +329,27 @@ def train_rllib(
     except ValueError as error:
         raise ScenarioError("algo_options", f"RLlib rejected the configuration: {error}") from None
     try:
+        earlier, time_before = 0, 0.0
+        if resume is not None:
+            _restore(algo, folder, BATCH_MODULE_ID if options["n_envs"] > 1 else MODULE_ID)
+            earlier, time_before = resume.timesteps, resume.train_time_s
         disable = None if progress is None else not progress
         with tqdm(total=config.timesteps, desc="rllib-ppo", unit="step", disable=disable) as bar:
-            sampled = 0
+            sampled = earlier
             scalars: list[tuple[int, dict[str, float]]] = []
-            while sampled < config.timesteps:
+            while sampled < earlier + config.timesteps:
                 result = algo.train()
                 sampled = _sampled(result)
                 scalars.append((sampled, _scalars(result)))
-                bar.update(min(sampled, config.timesteps) - bar.n)
+                bar.update(min(sampled - earlier, config.timesteps) - bar.n)
         done = dataclasses.replace(
-            config, timesteps=sampled, train_time_s=round(time.perf_counter() - start, 3)
+            config,
+            timesteps=sampled,
+            train_time_s=round(time_before + time.perf_counter() - start, 3),
         )
-        with new_directory(folder, "out") as tmp:
+        with new_directory(folder, "out" if resume is None else "resume") as tmp:
+            if resume is not None:  # keep the TensorBoard logs; the checkpoint is new
+                shutil.copytree(folder, tmp, dirs_exist_ok=True, ignore=_checkpoint_of(folder))
             algo.save_to_path(str((tmp / CHECKPOINT).resolve()))
             _write_tensorboard(scalars, tmp / TENSORBOARD)
             text = json.dumps(done.to_json(), indent=2, allow_nan=False)
@@ -343,6 +359,41 @@ def train_rllib(
         algo.stop()
         _remove_if_empty(logdir)
     return folder
+
+
+def _restore(algo: Any, folder: Path, module: str) -> None:
+    """Restore ``algo``, whose module is ``module``, from the checkpoint of ``folder``.
+
+    RLlib restores what matches and leaves the rest as built, so a checkpoint
+    without ``module`` (trained with the other kind of ``n_envs``) is refused
+    here rather than resumed with a fresh module.
+
+    Raises:
+        ScenarioError: No checkpoint (field ``resume``), one without ``module``
+            (field ``n_envs``), or one that does not restore (field ``resume``).
+    """
+    path = Path(folder, CHECKPOINT)
+    if not path.is_dir():
+        raise ScenarioError("resume", f"{folder} has no RLlib checkpoint ({CHECKPOINT}/)")
+    if not Path(path, *MODULE_PATH[:-1], module).is_dir():
+        other = "more than one" if module == MODULE_ID else "one"
+        raise ScenarioError(
+            "n_envs", f"{folder} was trained with n_envs {other}: resume it with that"
+        )
+    try:
+        algo.restore_from_path(str(path.resolve()))
+    except Exception as error:  # another module layout (n_envs), or a damaged checkpoint
+        first = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise ScenarioError("resume", f"{path} does not restore here: {first}") from None
+
+
+def _checkpoint_of(folder: Path) -> Callable[[str, list[str]], list[str]]:
+    """A ``copytree`` filter leaving out ``folder``'s checkpoint directory."""
+
+    def ignore(directory: str, names: list[str]) -> list[str]:
+        return [CHECKPOINT] if Path(directory) == Path(folder) else []
+
+    return ignore
 
 
 def _batched(algo_config: Any, env_config: dict[str, Any], options: Mapping[str, Any]) -> Any:

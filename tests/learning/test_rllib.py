@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from collections.abc import Iterator
 from pathlib import Path
@@ -170,3 +171,33 @@ def test_training_on_the_batched_core(ray_session: None, tmp_path: Path) -> None
     with pytest.raises(ScenarioError) as error:
         train("rllib-ppo", timesteps=10, out=tmp_path, name="bad", n_envs=2, only_deciding=True)
     assert error.value.field == "only_deciding"
+
+
+def test_resume_restores_the_checkpoint_and_adds_the_timesteps(
+    ray_session: None, tmp_path: Path
+) -> None:
+    options: dict[str, Any] = {"env": FAST_ENV, "progress": False, **SMALL}
+    options.update(train_batch_size_per_learner=100, minibatch_size=50)
+    folder = train("rllib-ppo", timesteps=100, out=tmp_path, **options)
+    first = read_config(folder)
+    again = train("rllib-ppo", timesteps=100, resume=folder, **options)
+    assert again == folder
+    config = read_config(again)
+    assert config.timesteps == 200 and config.train_time_s > first.train_time_s
+    load_policy(again)
+    if importlib.util.find_spec("tensorboard") is not None:
+        from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+        steps = []
+        for events in sorted((folder / "tb").glob("events.out.tfevents.*")):
+            log = EventAccumulator(str(events))
+            log.Reload()
+            steps.append(
+                sorted({e.step for tag in log.Tags()["scalars"] for e in log.Scalars(tag)})
+            )
+        # both runs' logs are kept; the resumed one counts on from the restored 100 steps
+        assert steps == [[100], [200]]
+    with pytest.raises(ScenarioError) as error:
+        train("rllib-ppo", timesteps=100, resume=folder, n_envs=2, **options)
+    assert error.value.field == "n_envs"
+    assert read_config(folder).timesteps == 200
