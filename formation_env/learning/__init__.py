@@ -17,8 +17,14 @@ directory or its ``model.zip``.
                         robot of ``ParallelTargetReassignmentEnv`` (a VecEnv with
                         one slot per robot); masked choices keep the edge
 ``rllib-ppo``           Ray RLlib multi-agent PPO, one shared policy, on the
-                        parallel variant, on a local Ray instance or a cluster
+                        parallel variant (``only_deciding``: the deciding robots
+                        only), on a local Ray instance or a cluster; with
+                        ``n_envs`` > 1 single-agent PPO on the batched core
+                        (:mod:`formation_env.learning.rllib_batch`)
 ======================  ========================================================
+
+``train(..., resume=DIR)`` goes on training a model directory with the same
+settings (:func:`resumed_config` checks them), adding timesteps.
 
 A model directory holds the model files and ``config.json``::
 
