@@ -17,8 +17,14 @@ directory or its ``model.zip``.
                         robot of ``ParallelTargetReassignmentEnv`` (a VecEnv with
                         one slot per robot); masked choices keep the edge
 ``rllib-ppo``           Ray RLlib multi-agent PPO, one shared policy, on the
-                        parallel variant, on a local Ray instance or a cluster
+                        parallel variant (``only_deciding``: the deciding robots
+                        only), on a local Ray instance or a cluster; with
+                        ``n_envs`` > 1 single-agent PPO on the batched core
+                        (:mod:`formation_env.learning.rllib_batch`)
 ======================  ========================================================
+
+``train(..., resume=DIR)`` goes on training a model directory with the same
+settings (:func:`resumed_config` checks them), adding timesteps.
 
 A model directory holds the model files and ``config.json``::
 
@@ -32,6 +38,7 @@ Everything here imports torch, stable-baselines3 or Ray lazily, on first use.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -53,6 +60,7 @@ __all__ = [
     "load_policy",
     "model_directory",
     "read_config",
+    "resumed_config",
     "train",
 ]
 
@@ -180,6 +188,7 @@ def train(
     overwrite: bool = False,
     log: Callable[[str], None] | None = None,
     task: str | None = None,
+    resume: str | Path | None = None,
     **algo_options: Any,
 ) -> Path:
     """Train ``algo`` and write its model directory ``out/<name>``.
@@ -206,14 +215,23 @@ def train(
             threshold and episode length (``env`` may still override the
             last three); ``scenario`` and ``course`` must then be left as
             they are.
-        **algo_options: Passed to the algorithm (e.g. ``n_steps``, ``learning_rate``).
+        resume: A model directory (or its ``model.zip``) to go on training:
+            ``timesteps`` more, from its latest model or checkpoint, written
+            back into that directory (``out``, ``name`` and ``overwrite`` are
+            not used). Its ``config.json`` must agree with ``algo``,
+            ``scenario``, ``course``, ``env`` and ``seed``; ``config.json``
+            then records the timesteps and training time of both runs together.
+        **algo_options: Passed to the algorithm (e.g. ``n_steps``, ``learning_rate``;
+            when resuming, they replace the saved model's settings).
 
     Returns:
         The model directory.
 
     Raises:
         ScenarioError: An unknown ``algo``, a bad setting, or an existing model
-            directory without ``overwrite``, named.
+            directory without ``overwrite``, named; with ``resume``, not a model
+            directory (field ``resume``) or a config that disagrees (the field
+            that differs).
     """
     if algo not in ALGOS:
         raise ScenarioError("algo", f"expected one of {', '.join(ALGOS)}, got {algo!r}")
@@ -228,7 +246,7 @@ def train(
         scenario, course, settings = _task_settings(task, scenario, course, env)
         stem = task
     folder = check_output(Path(out) / (name or f"{algo}-{stem}-{seed}"), "out", directory=True)
-    if folder.exists() and not overwrite:
+    if folder.exists() and not overwrite and resume is None:
         raise ScenarioError(
             "out", f"{folder} exists; pass overwrite=True (--overwrite) to replace it"
         )
@@ -236,11 +254,32 @@ def train(
     if algo == "rllib-ppo":
         from formation_env.learning.rllib import train_rllib
 
+        if resume is not None:  # back into the resumed directory, not out/name
+            if name is not None:
+                raise ScenarioError("name", "resume writes back into its own directory")
+            previous = resumed_config(resume, config)
+            return train_rllib(
+                config,
+                model_directory(resume) or Path(resume),
+                progress=progress,
+                ray_address=ray_address,
+                resume=previous,
+                **algo_options,
+            )
+
         return train_rllib(
             config, folder, progress=progress, ray_address=ray_address, **algo_options
         )
     from formation_env.learning.sb3 import train_sb3
 
+    if resume is not None:  # back into the resumed directory, not out/name
+        if name is not None:
+            raise ScenarioError("name", "resume writes back into its own directory; give no name")
+        previous = resumed_config(resume, config)
+        folder = model_directory(resume) or Path(resume)
+        return train_sb3(
+            config, folder, progress=progress, log=log, resume=previous, **algo_options
+        )
     return train_sb3(config, folder, progress=progress, log=log, **algo_options)
 
 
@@ -266,6 +305,44 @@ def _task_settings(
         raise ScenarioError("course", f"task {name} is on {spec.course}; leave the course out")
     own = {"big_loss": spec.big_loss, "noise": spec.noise, "max_cycles": spec.max_cycles}
     return spec.scenario, spec.course, {**DEFAULT_ENV, **own, **(env or {})}
+
+
+_NOT_COMPARED = ("timesteps", "train_time_s")
+"""Fields of :class:`TrainConfig` that a resumed training adds to rather than repeats."""
+
+
+def resumed_config(path: str | Path, config: TrainConfig) -> TrainConfig:
+    """The :class:`TrainConfig` of the model directory ``path``, checked against ``config``.
+
+    Every field but the timesteps and training time must be equal: going on
+    training a model on other conditions would be another experiment, under
+    the old model's name.
+
+    Raises:
+        ScenarioError: ``path`` is not a model directory (field ``resume``), or
+            a field of its ``config.json`` differs from ``config`` (that field,
+            e.g. ``scenario`` or ``env.big_loss``).
+    """
+    try:
+        previous = read_config(path)
+    except ScenarioError as error:
+        raise ScenarioError("resume", str(error).removeprefix(f"{error.field}: ")) from None
+    for item in dataclasses.fields(TrainConfig):
+        if item.name in _NOT_COMPARED:
+            continue
+        old, new = getattr(previous, item.name), getattr(config, item.name)
+        pairs = [(item.name, old, new)]
+        if isinstance(old, Mapping) and isinstance(new, Mapping):
+            keys = [*old, *(k for k in new if k not in old)]
+            pairs = [(f"{item.name}.{k}", old.get(k), new.get(k)) for k in keys]
+        for name, was, now in pairs:
+            if was != now:
+                raise ScenarioError(
+                    name,
+                    f"the model in {path} was trained with {was!r}, not {now!r}; "
+                    "resume it with the same settings",
+                )
+    return previous
 
 
 def load_policy(path: str | Path) -> LearnedPolicy:

@@ -28,7 +28,7 @@ import numpy.typing as npt
 
 from formation_env.learning import TrainConfig
 
-__all__ = ["CURVE_COLUMNS", "curve_callback", "held_out_scores", "write_curve"]
+__all__ = ["CURVE_COLUMNS", "curve_callback", "held_out_scores", "read_curve", "write_curve"]
 
 CURVE_COLUMNS: tuple[str, ...] = (
     "timesteps",
@@ -50,16 +50,14 @@ def held_out_scores(
     slot from its observation and mask, under the reassignment process of
     ``config`` (scenario, course, env options and task).
     """
+    from formation_env.wrappers.play import play
     from formation_env.wrappers.reassignment import Reassignment
 
     scenario, course, options = config.process_args()
     process = Reassignment(scenario, course, **options)
     connected, formation, returns = [], [], []
     for k in range(episodes):
-        total = process.reset(seed + k)
-        while not process.done:
-            process.apply(choose(process.observation(), process.mask()))
-            total += process.advance()
+        total = play(process, lambda p: choose(p.observation(), p.mask()), seed + k)
         metrics = process.metrics()
         connected.append(metrics["connected_pct"])
         formation.append(metrics["formation_pct_both"])
@@ -111,6 +109,15 @@ def curve_callback(config: TrainConfig, every: int, episodes: int, seed: int) ->
                 self._score()
 
     return _Curve()
+
+
+def read_curve(folder: Path) -> list[dict[str, float]]:
+    """The rows of ``folder/learning_curve.csv`` (none if it is missing), to extend on resuming."""
+    table = folder / "learning_curve.csv"
+    if not table.is_file():
+        return []
+    with table.open(newline="") as handle:
+        return [{k: float(row[k]) for k in CURVE_COLUMNS} for row in csv.DictReader(handle)]
 
 
 def write_curve(rows: list[dict[str, float]], folder: Path) -> list[Path]:

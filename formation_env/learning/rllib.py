@@ -17,9 +17,16 @@ action-masking module was not used: in 2.61 it is an example
 library, expects a different key (``"observations"``), and its class would be
 needed again to load a checkpoint.
 
-A model directory holds ``checkpoint/`` (``Algorithm.save_to_path``) and
-``config.json``. The shared module is
+A model directory holds ``checkpoint/`` (``Algorithm.save_to_path``),
+``config.json`` and, with tensorboard installed, ``tb/`` (the returns and
+losses of every training iteration, by env steps sampled). The shared module is
 ``checkpoint/learner_group/learner/rl_module/shared``.
+
+With ``n_envs`` > 1 (``formation-env train --algo rllib-ppo --num-envs B``)
+RLlib trains a single-agent PPO on the batched core instead
+(:mod:`formation_env.learning.rllib_batch`: ``B`` teams per env runner, one
+step per decision); the module is then ``.../rl_module/default_policy``,
+which :func:`load_rllib` finds as well.
 
 Ray is imported on first use. Training starts a local Ray instance (2 CPUs,
 no dashboard) unless one is running or ``ray_address`` names a cluster, and
@@ -33,9 +40,11 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import importlib.util
 import json
+import shutil
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -67,10 +76,33 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "lr": 3e-4,
     "gamma": 0.99,
     "num_env_runners": 0,
+    "only_deciding": False,
+    "auto_keep": False,
+    "n_envs": 1,
 }
 """``algo_options`` of :func:`train_rllib` and their defaults (small, for a
 2-core CPU; the batch is capped at ``timesteps`` and the minibatch at the batch
-unless given). Batch sizes count env steps (decisions)."""
+unless given). Batch sizes count env steps (decisions). ``only_deciding``
+steps the env with ``only_deciding=True``
+(:class:`~formation_env.wrappers.target_reassignment.ParallelTargetReassignmentEnv`):
+the samples are the deciding robots' choices only, not every robot's forced
+``keep`` as well; ``auto_keep`` (with ``only_deciding``) also leaves out the
+deciding robots whose only legal choice is ``keep``. ``n_envs`` > 1 trains on
+the batched core instead: each env runner steps ``n_envs`` teams of one
+:class:`~formation_env.learning.rllib_batch.GymBatchReassignment`, a
+single-agent env whose step is the deciding robot's choice (the same
+observation as a robot's in the parallel env), so one policy, module
+:data:`BATCH_MODULE_ID`, learns from the decisions alone."""
+
+BATCH_ENV_NAME = "formation_env_batch_reassignment"
+"""Name under which the batched reassignment vector env is registered with Ray Tune."""
+
+BATCH_MODULE_ID = "default_policy"
+"""Id of the module of a single-agent (``n_envs`` > 1) run: RLlib's default."""
+
+TENSORBOARD = "tb"
+"""Subdirectory of a model directory with the training's TensorBoard scalars
+(when tensorboard is installed)."""
 
 HIDDEN_LAYERS = [64, 64]
 """Hidden layers of the policy and value networks (those of stable-baselines3's PPO)."""
@@ -152,6 +184,8 @@ def _parallel_env(env_config: Mapping[str, Any]) -> _FlatObservations:
             env_config["scenario"],
             env_config["course"],
             invalid_action="keep",
+            only_deciding=bool(env_config.get("only_deciding", False)),
+            auto_keep=bool(env_config.get("auto_keep", False)),
             **env_config["env"],
         )
     )
@@ -176,11 +210,14 @@ def _options(config: TrainConfig, algo_options: Mapping[str, Any]) -> dict[str, 
                 key, f"unknown rllib-ppo option; expected one of {', '.join(DEFAULT_OPTIONS)}"
             )
     options = {**DEFAULT_OPTIONS, **algo_options}
-    for key in (*_COUNTS, "num_env_runners"):
+    for key in (*_COUNTS, "num_env_runners", "n_envs"):
         value = options[key]
         least = 0 if key == "num_env_runners" else 1
         if isinstance(value, bool) or not isinstance(value, int) or value < least:
             raise ScenarioError(key, f"expected a whole number >= {least}, got {value!r}")
+    for key in ("only_deciding", "auto_keep"):
+        if not isinstance(options[key], bool):
+            raise ScenarioError(key, f"expected true or false, got {options[key]!r}")
     for key in ("lr", "gamma"):
         value = options[key]
         if isinstance(value, bool) or not isinstance(value, int | float) or value <= 0:
@@ -195,6 +232,9 @@ def _options(config: TrainConfig, algo_options: Mapping[str, Any]) -> dict[str, 
         options["minibatch_size"] = min(
             options["minibatch_size"], options["train_batch_size_per_learner"]
         )
+    for key in ("only_deciding", "auto_keep"):
+        if options["n_envs"] > 1 and options[key]:
+            raise ScenarioError(key, "not an option of n_envs > 1 (the batched single-agent env)")
     if options["minibatch_size"] > options["train_batch_size_per_learner"]:
         raise ScenarioError(
             "minibatch_size",
@@ -228,6 +268,7 @@ def train_rllib(
     folder: Path,
     progress: bool | None = True,
     ray_address: str | None = None,
+    resume: TrainConfig | None = None,
     **algo_options: Any,
 ) -> Path:
     """Train multi-agent PPO with one shared policy and write the model directory ``folder``.
@@ -237,6 +278,12 @@ def train_rllib(
         folder: Model directory to write (replaced if it exists).
         progress: Show a progress bar of the env steps sampled (``None``: on a terminal only).
         ray_address: A Ray cluster to join (default: a local instance).
+        resume: The config of ``folder``, a model directory to go on training
+            (checked by :func:`~formation_env.learning.resumed_config`): the
+            algorithm is restored from its checkpoint (weights, optimizer,
+            step counts), trained ``config.timesteps`` more and saved back
+            into ``folder``; ``algo_options`` must build the same modules
+            (``n_envs`` 1 or more than 1, as the first run).
         **algo_options: Keys of :data:`DEFAULT_OPTIONS`.
 
     Returns:
@@ -247,19 +294,31 @@ def train_rllib(
             setting, or Ray RLlib is not installed (field ``algo``).
     """
     options = _options(config, algo_options)
-    env_config = {"scenario": config.scenario, "course": config.course, "env": dict(config.env)}
+    scenario, course, env = config.process_args()  # a task's markers, faults and channel too
+    env_config = {
+        "scenario": scenario,
+        "course": course,
+        "env": env,
+        "only_deciding": options["only_deciding"],
+        "auto_keep": options["auto_keep"],
+    }
     _parallel_env(env_config).close()  # bad scenario or settings: fail before Ray starts
     tune_registry = _ray("ray.tune.registry")
     ppo = _ray("ray.rllib.algorithms.ppo")
     tqdm = importlib.import_module("tqdm").tqdm
     _init_ray(ray_address)
     tune_registry.register_env(ENV_NAME, _make_env)
+    if options["n_envs"] > 1:
+        algo_config = _batched(ppo.PPOConfig(), env_config, options)
+    else:
+        algo_config = (
+            ppo.PPOConfig()
+            .environment(ENV_NAME, env_config=env_config)
+            .multi_agent(policies={MODULE_ID}, policy_mapping_fn=_shared)
+            .env_runners(num_env_runners=options["num_env_runners"])
+        )
     algo_config = (
-        ppo.PPOConfig()
-        .environment(ENV_NAME, env_config=env_config)
-        .multi_agent(policies={MODULE_ID}, policy_mapping_fn=_shared)
-        .env_runners(num_env_runners=options["num_env_runners"])
-        .training(**{key: options[key] for key in (*_COUNTS, "lr", "gamma")})
+        algo_config.training(**{key: options[key] for key in (*_COUNTS, "lr", "gamma")})
         .rl_module(model_config={"fcnet_hiddens": HIDDEN_LAYERS})
         .debugging(seed=config.seed)
     )
@@ -271,17 +330,29 @@ def train_rllib(
     except ValueError as error:
         raise ScenarioError("algo_options", f"RLlib rejected the configuration: {error}") from None
     try:
+        earlier, time_before = 0, 0.0
+        if resume is not None:
+            _restore(algo, folder, BATCH_MODULE_ID if options["n_envs"] > 1 else MODULE_ID)
+            earlier, time_before = resume.timesteps, resume.train_time_s
         disable = None if progress is None else not progress
         with tqdm(total=config.timesteps, desc="rllib-ppo", unit="step", disable=disable) as bar:
-            sampled = 0
-            while sampled < config.timesteps:
-                sampled = _sampled(algo.train())
-                bar.update(min(sampled, config.timesteps) - bar.n)
+            sampled = earlier
+            scalars: list[tuple[int, dict[str, float]]] = []
+            while sampled < earlier + config.timesteps:
+                result = algo.train()
+                sampled = _sampled(result)
+                scalars.append((sampled, _scalars(result)))
+                bar.update(min(sampled - earlier, config.timesteps) - bar.n)
         done = dataclasses.replace(
-            config, timesteps=sampled, train_time_s=round(time.perf_counter() - start, 3)
+            config,
+            timesteps=sampled,
+            train_time_s=round(time_before + time.perf_counter() - start, 3),
         )
-        with new_directory(folder, "out") as tmp:
+        with new_directory(folder, "out" if resume is None else "resume") as tmp:
+            if resume is not None:  # keep the TensorBoard logs; the checkpoint is new
+                shutil.copytree(folder, tmp, dirs_exist_ok=True, ignore=_checkpoint_of(folder))
             algo.save_to_path(str((tmp / CHECKPOINT).resolve()))
+            _write_tensorboard(scalars, tmp / TENSORBOARD)
             text = json.dumps(done.to_json(), indent=2, allow_nan=False)
             (tmp / "config.json").write_text(text + "\n")
     finally:
@@ -289,6 +360,92 @@ def train_rllib(
         algo.stop()
         _remove_if_empty(logdir)
     return folder
+
+
+def _restore(algo: Any, folder: Path, module: str) -> None:
+    """Restore ``algo``, whose module is ``module``, from the checkpoint of ``folder``.
+
+    RLlib restores what matches and leaves the rest as built, so a checkpoint
+    without ``module`` (trained with the other kind of ``n_envs``) is refused
+    here rather than resumed with a fresh module.
+
+    Raises:
+        ScenarioError: No checkpoint (field ``resume``), one without ``module``
+            (field ``n_envs``), or one that does not restore (field ``resume``).
+    """
+    path = Path(folder, CHECKPOINT)
+    if not path.is_dir():
+        raise ScenarioError("resume", f"{folder} has no RLlib checkpoint ({CHECKPOINT}/)")
+    if not Path(path, *MODULE_PATH[:-1], module).is_dir():
+        other = "more than one" if module == MODULE_ID else "one"
+        raise ScenarioError(
+            "n_envs", f"{folder} was trained with n_envs {other}: resume it with that"
+        )
+    try:
+        algo.restore_from_path(str(path.resolve()))
+    except Exception as error:  # another module layout (n_envs), or a damaged checkpoint
+        first = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise ScenarioError("resume", f"{path} does not restore here: {first}") from None
+
+
+def _checkpoint_of(folder: Path) -> Callable[[str, list[str]], list[str]]:
+    """A ``copytree`` filter leaving out ``folder``'s checkpoint directory."""
+
+    def ignore(directory: str, names: list[str]) -> list[str]:
+        return [CHECKPOINT] if Path(directory) == Path(folder) else []
+
+    return ignore
+
+
+def _batched(algo_config: Any, env_config: dict[str, Any], options: Mapping[str, Any]) -> Any:
+    """``algo_config`` single-agent, on ``n_envs`` teams of the batched core per env runner."""
+    from formation_env.learning.rllib_batch import make_batch_env
+
+    _ray("ray.tune.registry").register_env(BATCH_ENV_NAME, make_batch_env)
+    return algo_config.environment(BATCH_ENV_NAME, env_config=env_config).env_runners(
+        num_env_runners=options["num_env_runners"],
+        num_envs_per_env_runner=options["n_envs"],
+        gym_env_vectorize_mode="vector_entry_point",
+    )
+
+
+def _scalars(result: Mapping[str, Any]) -> dict[str, float]:
+    """The numbers of a result of ``Algorithm.train()`` worth a curve, by TensorBoard tag.
+
+    The env runners' top-level numbers (returns, episode lengths, steps
+    sampled) and each module's learner numbers (losses, entropy, KL).
+    """
+    out: dict[str, float] = {}
+    groups = [("env_runners", result.get("env_runners", {}))]
+    groups += [(f"learners/{k}", v) for k, v in result.get("learners", {}).items()]
+    for prefix, values in groups:
+        if not isinstance(values, Mapping):
+            continue
+        for key, value in values.items():
+            number = isinstance(value, int | float) and not isinstance(value, bool)
+            if number and np.isfinite(value):
+                out[f"{prefix}/{key}"] = float(value)
+    return out
+
+
+def _write_tensorboard(scalars: list[tuple[int, dict[str, float]]], folder: Path) -> None:
+    """Write ``scalars`` (env steps sampled, tag: value) as TensorBoard events into ``folder``.
+
+    RLlib's own loggers write elsewhere (``~/ray_results``) and need
+    ``tensorboardX``; this puts the curves in the model directory, as SB3's are.
+    Nothing is written without tensorboard.
+    """
+    if importlib.util.find_spec("tensorboard") is None:
+        return
+    from torch.utils.tensorboard import SummaryWriter
+
+    writer = SummaryWriter(log_dir=str(folder))
+    try:
+        for step, values in scalars:
+            for tag, value in values.items():
+                writer.add_scalar(tag, value, step)
+    finally:
+        writer.close()
 
 
 def _remove_if_empty(logdir: Any) -> None:
@@ -344,6 +501,9 @@ def load_rllib(folder: Path, config: TrainConfig) -> RLlibPolicy:
         ScenarioError: Ray RLlib is missing or the checkpoint does not load (field ``model``).
     """
     path = Path(folder, CHECKPOINT, *MODULE_PATH)
+    single = Path(folder, CHECKPOINT, *MODULE_PATH[:-1], BATCH_MODULE_ID)
+    if not path.is_dir() and single.is_dir():  # trained with n_envs > 1
+        path = single
     try:
         torch = importlib.import_module("torch")
         rl_module = importlib.import_module("ray.rllib.core.rl_module.rl_module")

@@ -167,11 +167,31 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         invalid_action: ``"raise"`` (a masked action is an error naming it) or
             ``"keep"`` (it keeps the current edge and counts in
             ``infos[agent]["invalid"]``), for learners that cannot mask.
+        only_deciding: ``False`` (default): every step observes every robot
+            and wants an action from each, the non-deciding ones' being
+            ``keep``. ``True``: a step observes, and wants actions from, only
+            the robots with a pending decision (RLlib's ``MultiAgentEnv``
+            allows agents absent from a step), so a learner's samples are
+            all real choices rather than mostly forced ``keep``s; see below.
+        auto_keep: With ``only_deciding``: a pending decision whose mask
+            allows only ``keep`` is applied (``keep``) without asking, so no
+            step observes a robot that has nothing to choose (those
+            decisions still count in ``decisions``).
         **options: As :class:`TargetReassignmentEnv`.
 
     When several robots decide in one step their choices are applied in id
     order, each checked against the graph the earlier ones left; a choice
     that an earlier one made illegal keeps the current edge (``conflict``).
+
+    With ``only_deciding``, an agent's reward is the team's reward accrued
+    from its decision to its next one, paid with its next observation: the
+    return of its own choice, as in :class:`TargetReassignmentEnv`, whatever
+    the others did in between (the team's reward before an agent's first
+    decision is paid to no one). When the episode ends, every agent that has
+    decided in it gets a last observation (only ``keep`` allowed) and the
+    reward owed to it; ``terminations``, ``truncations`` and ``infos`` then
+    name every agent. ``self.agents`` stays the live agents;
+    :attr:`acting` are those the last step observed.
     """
 
     metadata: ClassVar[dict[str, Any]] = {**_METADATA, "name": "target_reassignment_v0"}
@@ -182,11 +202,23 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         course: Any = None,
         render_mode: str | None = None,
         invalid_action: str = "raise",
+        only_deciding: bool = False,
+        auto_keep: bool = False,
         **options: Any,
     ) -> None:
+        if not isinstance(only_deciding, bool):
+            raise ScenarioError("only_deciding", f"expected True or False, got {only_deciding!r}")
+        if not isinstance(auto_keep, bool):
+            raise ScenarioError("auto_keep", f"expected True or False, got {auto_keep!r}")
+        if auto_keep and not only_deciding:
+            raise ScenarioError("auto_keep", "needs only_deciding=True")
         self.invalid_action = invalid_action
+        self.only_deciding = only_deciding
+        self.auto_keep = auto_keep
         self.process = _process(scenario, course, render_mode, invalid_action, options)
         self._carry = 0.0
+        self._owed: dict[str, float] = {}
+        self.acting: list[str] = []
         p = self.process
         self.possible_agents = list(p.names)
         self.agents: list[str] = []
@@ -212,11 +244,14 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
     def _deciding(self) -> set[int]:
         return {v for v, _ in self.process.pending}
 
-    def _observe(self) -> dict[str, dict[str, np.ndarray]]:
+    def _observe(self, only: set[str] | None = None) -> dict[str, dict[str, np.ndarray]]:
+        """The observations of every agent, or of the agents ``only``."""
         p = self.process
         deciding = self._deciding()
         out: dict[str, dict[str, np.ndarray]] = {}
         for v, agent in enumerate(self.possible_agents):
+            if only is not None and agent not in only:
+                continue
             mask = np.zeros(p.num_slots, dtype=np.int8)
             mask[p.keep] = 1
             if v in deciding:
@@ -236,6 +271,8 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
             if run_seed is None:
                 run_seed = int(self._rng.integers(2**31))
             self._carry = p.reset(run_seed)
+            if self.auto_keep:
+                self._carry += self._keep_forced()
             if p.pending:
                 break
             run_seed = int(self._rng.integers(2**31))
@@ -246,6 +283,11 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
             )
         self.agents = list(self.possible_agents)
         info = step_info(p)
+        if self.only_deciding:
+            self._owed = {}
+            self.acting = [self.possible_agents[v] for v in sorted(self._deciding())]
+            return self._observe(set(self.acting)), {a: dict(info) for a in self.acting}
+        self.acting = list(self.agents)
         return self._observe(), {a: dict(info) for a in self.agents}
 
     def step(
@@ -261,9 +303,11 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         p = self.process
         if not self.agents:
             raise ScenarioError("step", "the episode is over; call reset()")
-        missing = [a for a in self.agents if a not in actions]
+        missing = [a for a in self.acting if a not in actions]
         if missing:
             raise ScenarioError("actions", f"missing an action for {missing[0]!r}")
+        if self.only_deciding:  # the agents not asked keep their edge
+            actions = {**dict.fromkeys(self.agents, p.keep), **actions}
         deciding = sorted(self._deciding())
         flags: dict[str, dict[str, bool]] = {a: {} for a in self.agents}
         masks = {v: p.mask(v) for v in deciding}
@@ -292,6 +336,8 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         p.pending.clear()
         reward = self._carry + p.advance()
         self._carry = 0.0
+        if self.only_deciding:
+            return self._step_deciding([self.possible_agents[v] for v in deciding], reward, flags)
         observations = self._observe()
         info = step_info(p)
         agents = list(self.agents)
@@ -301,6 +347,68 @@ class ParallelTargetReassignmentEnv(ParallelEnv[str, dict[str, np.ndarray], np.i
         infos = {a: {**info, **flags[a]} for a in agents}
         if p.done:
             self.agents = []
+        return observations, rewards, terminations, truncations, infos
+
+    def _keep_forced(self) -> float:
+        """Apply ``keep`` to the pending decisions that allow nothing else; run on if none is left.
+
+        Returns:
+            The reward of the env steps run meanwhile.
+        """
+        p = self.process
+        reward = 0.0
+        while p.pending:
+            forced = {v for v, _ in p.pending if int(p.mask(v).sum()) == 1 and p.mask(v)[p.keep]}
+            if not forced:
+                break
+            for v in sorted(forced):
+                p.apply(p.keep, v, check=False)
+                p.decisions += 1
+            left = [(v, periodic) for v, periodic in p.pending if v not in forced]
+            p.pending.clear()
+            p.pending.extend(left)
+            if not p.pending:
+                reward += p.advance()
+        return reward
+
+    def _step_deciding(
+        self, decided: list[str], reward: float, flags: dict[str, dict[str, bool]]
+    ) -> tuple[
+        dict[str, dict[str, np.ndarray]],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        """The rest of :meth:`step` with ``only_deciding``: who is observed and what is owed.
+
+        ``decided`` chose in this step; ``reward`` is the team's reward of the
+        env steps since. It is owed to every agent that has decided in the
+        episode, and paid when the agent is next observed.
+        """
+        p = self.process
+        if self.auto_keep:
+            reward += self._keep_forced()
+        for agent in decided:
+            self._owed[agent] = 0.0
+        for agent in self._owed:
+            self._owed[agent] += float(reward)
+        info = step_info(p)
+        if p.done:
+            observed = [a for a in self.possible_agents if a in self._owed]
+            named = list(self.agents)
+        else:
+            observed = [self.possible_agents[v] for v in sorted(self._deciding())]
+            named = observed
+        observations = self._observe(set(observed))
+        rewards = {a: self._owed.pop(a, 0.0) for a in observed}
+        terminations = dict.fromkeys(named, p.finished)
+        truncations = dict.fromkeys(named, p.truncated)
+        infos = {a: {**info, **flags.get(a, {})} for a in named}
+        self.acting = [] if p.done else observed
+        if p.done:
+            self.agents = []
+            self._owed = {}
         return observations, rewards, terminations, truncations, infos
 
     def render(self) -> Any:

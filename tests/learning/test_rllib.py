@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from collections.abc import Iterator
 from pathlib import Path
@@ -126,3 +127,77 @@ def test_bad_model_directory(tmp_path: Path) -> None:
     (tmp_path / "config.json").write_text(json.dumps({"algo": "rllib-ppo", "scenario": "x"}))
     with pytest.raises(ScenarioError, match="model"):
         load_policy(tmp_path)
+
+
+def test_training_writes_tensorboard_scalars(model: Path) -> None:
+    pytest.importorskip("tensorboard")
+    assert list((model / "tb").glob("events.out.tfevents.*"))
+
+
+def test_training_on_the_deciding_robots_only(ray_session: None, tmp_path: Path) -> None:
+    folder = train("rllib-ppo", "aibo-diamond", timesteps=100, out=tmp_path, progress=False,
+                   env=FAST_ENV, only_deciding=True, auto_keep=True,
+                   train_batch_size_per_learner=100,
+                   minibatch_size=50, num_epochs=1)  # fmt: skip
+    assert read_config(folder).timesteps >= 100
+    policy = load_policy(folder)
+    env = ParallelTargetReassignmentEnv("aibo-diamond", only_deciding=True, **FAST_ENV)
+    observations, _ = env.reset(seed=2)
+    for agent, obs in observations.items():
+        mask = obs["action_mask"].astype(bool)
+        assert mask[policy.choose(obs["observation"], mask)], agent
+    with pytest.raises(ScenarioError) as error:
+        train("rllib-ppo", timesteps=10, out=tmp_path, name="bad", only_deciding="yes")
+    assert error.value.field == "only_deciding"
+    with pytest.raises(ScenarioError) as error:
+        train("rllib-ppo", timesteps=10, out=tmp_path, name="bad", auto_keep=True)
+    assert error.value.field == "auto_keep"
+
+
+def test_training_on_the_batched_core(ray_session: None, tmp_path: Path) -> None:
+    folder = train("rllib-ppo", "aibo-diamond", timesteps=64, out=tmp_path, progress=False,
+                   env=FAST_ENV, n_envs=4, train_batch_size_per_learner=64,
+                   minibatch_size=32, num_epochs=1)  # fmt: skip
+    assert read_config(folder).timesteps >= 64
+    assert (
+        folder / "checkpoint" / "learner_group" / "learner" / "rl_module" / "default_policy"
+    ).is_dir()
+    policy = load_policy(folder)
+    env = ParallelTargetReassignmentEnv("aibo-diamond", only_deciding=True, **FAST_ENV)
+    observations, _ = env.reset(seed=2)
+    for obs in observations.values():
+        mask = obs["action_mask"].astype(bool)
+        assert mask[policy.choose(obs["observation"], mask)]
+    with pytest.raises(ScenarioError) as error:
+        train("rllib-ppo", timesteps=10, out=tmp_path, name="bad", n_envs=2, only_deciding=True)
+    assert error.value.field == "only_deciding"
+
+
+def test_resume_restores_the_checkpoint_and_adds_the_timesteps(
+    ray_session: None, tmp_path: Path
+) -> None:
+    options: dict[str, Any] = {"env": FAST_ENV, "progress": False, **SMALL}
+    options.update(train_batch_size_per_learner=100, minibatch_size=50)
+    folder = train("rllib-ppo", timesteps=100, out=tmp_path, **options)
+    first = read_config(folder)
+    again = train("rllib-ppo", timesteps=100, resume=folder, **options)
+    assert again == folder
+    config = read_config(again)
+    assert config.timesteps == 200 and config.train_time_s > first.train_time_s
+    load_policy(again)
+    if importlib.util.find_spec("tensorboard") is not None:
+        from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+        steps = []
+        for events in sorted((folder / "tb").glob("events.out.tfevents.*")):
+            log = EventAccumulator(str(events))
+            log.Reload()
+            steps.append(
+                sorted({e.step for tag in log.Tags()["scalars"] for e in log.Scalars(tag)})
+            )
+        # both runs' logs are kept; the resumed one counts on from the restored 100 steps
+        assert steps == [[100], [200]]
+    with pytest.raises(ScenarioError) as error:
+        train("rllib-ppo", timesteps=100, resume=folder, n_envs=2, **options)
+    assert error.value.field == "n_envs"
+    assert read_config(folder).timesteps == 200
