@@ -63,12 +63,15 @@ Version History:
     * v0, reverse: a robot whose scenario type says ``reverse: false`` cannot
       drive backwards any more (a backward command stops it); episodes of
       robots that can reverse are unchanged, bit for bit.
+    * v0, camera (no change to episodes): frames follow the team by default
+      (option ``render_camera``: ``follow`` or ``arena``); edges are coloured
+      by sensor, and :meth:`FormationEnv.annotate` shows who waits for a switch.
 """
 
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -145,6 +148,9 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
         self.state_space = layout.state_space(len(self.possible_agents))
         self._renderer: Any = None
         self._trail: deque[FloatArray] = self._new_trail()
+        self._notes: tuple[frozenset[str], int | None] = (frozenset(), None)
+        types = self.scenario.robot_types.values()
+        self._sensor_names = tuple(sorted({s.name for t in types for s in t.sensors}))
 
     # ----------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> spaces.Box:
@@ -221,6 +227,9 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
         self._core.reset([seed])
         self.agents = list(self.possible_agents)
         self._trail = self._new_trail()
+        self._notes = (frozenset(), None)
+        if self._renderer is not None:
+            self._renderer.camera.reset()
         observations = self._observations()
         infos = self._infos(self._core.metrics.team(0))
         if self.render_mode == "human":
@@ -295,9 +304,17 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
                 self.options.render_height,
                 self.metadata["render_fps"],
                 self.options.render_labels,
+                self.options.render_camera,
             )
         frame: np.ndarray | None = self._renderer.render(self.snapshot())
         return frame
+
+    def annotate(self, waiting: Iterable[str] = (), switches: int | None = None) -> None:
+        """Show in frames who waits for a switch and the switches so far, until :meth:`reset`.
+
+        A policy runs the switching protocol, not the env: frames show what it is told.
+        """
+        self._notes = (frozenset(self._known(a) for a in waiting), switches)
 
     def snapshot(self) -> Snapshot:
         """The current state as the renderer sees it."""
@@ -328,6 +345,10 @@ class FormationEnv(TeamControls, ParallelEnv[str, np.ndarray, np.ndarray]):
             time=step * self.options.dt,
             step=step,
             title=f"{self.scenario.name} / {self.options.course.name}",
+            sensors=tuple(sensor or "" for _, sensor in self._graph.edge_names),
+            sensor_names=self._sensor_names,
+            waiting=tuple(a in self._notes[0] for a in self.possible_agents),
+            switches=self._notes[1],
         )
 
     def close(self) -> None:

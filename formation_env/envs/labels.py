@@ -88,6 +88,7 @@ def place_labels(
     sizes: Sequence[tuple[int, int]],
     order: Sequence[int],
     frame: tuple[int, int, int, int],
+    blocked: Sequence[Box] = (),
 ) -> dict[int, Box]:
     """A box for each robot of ``order`` that can have one.
 
@@ -97,6 +98,7 @@ def place_labels(
         sizes: ``(width, height)`` of each robot's label, px.
         order: Robots to place, in priority order.
         frame: ``(x, y, w, h)`` the labels must stay inside.
+        blocked: Boxes no label may overlap (the mini-map).
 
     Returns:
         Robot id to its label's box; robots whose label fits nowhere are left out.
@@ -105,6 +107,7 @@ def place_labels(
     middle = pts.mean(axis=0) if len(pts) else np.zeros(2)
     fx, fy, fw, fh = frame
     placed: dict[int, Box] = {}
+    fixed = list(blocked)
     for i in order:
         (cx, cy), r = pts[i], float(radii[i])
         w, h = sizes[i]
@@ -121,7 +124,7 @@ def place_labels(
             inside = fx <= box.x and fy <= box.y and box.x + w <= fx + fw and box.y + h <= fy + fh
             if (
                 inside
-                and not any(box.overlaps(other) for other in placed.values())
+                and not any(box.overlaps(other) for other in [*placed.values(), *fixed])
                 and not any(
                     box.hits_circle(float(pts[j, 0]), float(pts[j, 1]), float(radii[j]))
                     for j in range(len(pts))

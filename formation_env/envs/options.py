@@ -17,6 +17,7 @@ from typing import Any, TypeVar
 import numpy as np
 import numpy.typing as npt
 
+from formation_env.envs.camera import CAMERA_MODES
 from formation_env.envs.labels import LABEL_MODES
 from formation_env.errors import ScenarioError
 from formation_env.scenario import Scenario
@@ -94,6 +95,10 @@ class EnvOptions:
             (every robot, where its name fits without covering another name
             or a body), ``key`` (the leader and robots that lost their target
             or have a fault) or ``none``.
+        render_camera: What frames show: ``follow`` (the team, zoomed in to
+            fill most of the frame, eased from frame to frame, with a
+            mini-map of the whole arena) or ``arena`` (the whole arena at a
+            fixed scale).
     """
 
     scenario: Scenario
@@ -115,6 +120,7 @@ class EnvOptions:
     render_height: int = 480
     trail_length: int = 60
     render_labels: str = "all"
+    render_camera: str = "follow"
 
     def __repr__(self) -> str:
         """Every field, the scenario and the course by name (they are long)."""
@@ -346,13 +352,11 @@ def resolve_options(
     for name in ("distance_tolerance", "angle_tolerance"):
         if name in options:
             values[name] = _float(name, options[name])
-    if "render_labels" in options:
-        if options["render_labels"] not in LABEL_MODES:
-            raise ScenarioError(
-                "render_labels",
-                f"must be one of {list(LABEL_MODES)}, got {options['render_labels']!r}",
-            )
-        values["render_labels"] = options["render_labels"]
+    for name, modes in (("render_labels", LABEL_MODES), ("render_camera", CAMERA_MODES)):
+        if name in options:
+            if options[name] not in modes:
+                raise ScenarioError(name, f"must be one of {list(modes)}, got {options[name]!r}")
+            values[name] = options[name]
     if "leader_agent" in options:
         if not isinstance(options["leader_agent"], bool):
             raise ScenarioError(

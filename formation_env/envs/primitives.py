@@ -88,8 +88,13 @@ def arrow(
     b: npt.NDArray[np.float64],
     ra: float,
     rb: float,
+    colour: RGB | None = None,
+    width: int = 1,
 ) -> None:
-    """Control-graph arrow from circle ``a`` to circle ``b``, offset to the side."""
+    """Control-graph arrow from circle ``a`` to circle ``b``, offset to the side.
+
+    ``colour`` defaults to the palette's ``arrow``; the head grows with ``width``.
+    """
     import pygame
 
     d = b - a
@@ -97,10 +102,11 @@ def arrow(
     if length <= ra + rb + 4:
         return
     u = d / length
-    n = np.array([-u[1], u[0]]) * 4.0  # shift off the sight line
+    ink = PALETTE["arrow"] if colour is None else colour
+    n = np.array([-u[1], u[0]]) * (3.0 + width)  # shift off the sight line
     start, tip = a + u * (ra + 2) + n, b - u * (rb + 2) + n
-    pygame.draw.line(surf, PALETTE["arrow"], start.tolist(), tip.tolist(), 1)
-    back = tip - u * 9
-    wing = np.array([-u[1], u[0]]) * 4.0
+    pygame.draw.line(surf, ink, start.tolist(), tip.tolist(), width)
+    back = tip - u * (7 + 2 * width)
+    wing = np.array([-u[1], u[0]]) * (3.0 + width)
     head = [tip.tolist(), (back + wing).tolist(), (back - wing).tolist()]
-    pygame.draw.polygon(surf, PALETTE["arrow"], head)
+    pygame.draw.polygon(surf, ink, head)

@@ -1,11 +1,16 @@
 """Top-down pygame renderer for the formation env.
 
 The env hands a :class:`~formation_env.envs.snapshot.Snapshot` to
-:meth:`Renderer.render`; the renderer fits the arena to the window (world x to
-the right, world y up, aspect kept) and draws, back to front: walls, obstacles,
-the leader's course (dashed), trails, sensor field-of-view wedges, sight lines,
-control-graph arrows (follower to target), robots, names (placed so that
-they do not overlap, :mod:`formation_env.envs.labels`) and a caption.
+:meth:`Renderer.render`; the renderer's camera (:mod:`formation_env.envs.camera`)
+fixes the view (world x to the right, world y up, aspect kept): ``follow``
+tracks the team zoomed in, ``arena`` shows the whole arena. It draws, back to
+front: a faint grid (``follow``), walls, obstacles, the leader's course
+(dashed), trails, sensor field-of-view wedges, sight lines, control-graph
+arrows (follower to target, coloured by sensor), robots with their marks
+(lost target, waiting for a switch, fault), names (placed so that they do not
+overlap, :mod:`formation_env.envs.labels`), the scale bar, the legend, the
+mini-map of the whole arena (``follow``) and a caption with the time, the
+switches so far and who waits (:mod:`formation_env.envs.overlays`).
 
 pygame is imported lazily on the first :meth:`Renderer.render` call, following
 Gymnasium's classic-control envs, so the env itself runs without it.
@@ -22,14 +27,16 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium.error import DependencyNotInstalled
 
+from formation_env.envs import overlays
+from formation_env.envs.camera import CAMERA_MODES, Camera, View
 from formation_env.envs.labels import LABEL_MODES, Box, label_order, place_labels
-from formation_env.envs.primitives import PALETTE, arrow, blend, dashed, to_px
+from formation_env.envs.primitives import PALETTE, arrow, dashed, to_px
 from formation_env.envs.snapshot import Snapshot
 
 if TYPE_CHECKING:
     import pygame
 
-__all__ = ["PALETTE", "RENDER_MODES", "Renderer"]
+__all__ = ["CAMERA_MODES", "PALETTE", "RENDER_MODES", "Renderer"]
 
 
 RENDER_MODES: Final[tuple[str, ...]] = ("human", "rgb_array")
@@ -40,7 +47,6 @@ _CAPTION_H: Final = 22  # px of the caption band at the top
 _INF_RANGE: Final = 3.0  # m drawn for an unbounded sensor range
 _WEDGE_ALPHA: Final = 48
 _ARC_POINTS: Final = 17
-_TRAIL_FADE: Final = (0.8, 0.65, 0.5, 0.35)  # background share per trail chunk, oldest first
 _HINT: Final = 'pygame is not installed, run `pip install "formation-env[viz]"`'
 
 
@@ -57,12 +63,15 @@ class Renderer:
         labels: Which robots are named, one of
             :data:`~formation_env.envs.labels.LABEL_MODES`; names never cover
             each other or a body (a name that fits nowhere is left out).
+        camera: The view, one of :data:`~formation_env.envs.camera.CAMERA_MODES`
+            (``follow``: the team, zoomed in, with a mini-map of the arena;
+            ``arena``: the whole arena).
 
     Attributes:
         label_boxes: The names drawn in the last frame, robot name to its box (px).
 
     Raises:
-        ValueError: On an unknown mode or ``labels``, a size not a multiple of
+        ValueError: On an unknown mode, ``labels`` or ``camera``, a size not a multiple of
             16, or ``fps < 1``.
 
     Example:
@@ -79,11 +88,14 @@ class Renderer:
         height: int = 480,
         fps: int = 10,
         labels: str = "all",
+        camera: str = "follow",
     ) -> None:
         if render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode must be one of {RENDER_MODES}, got {render_mode!r}")
         if labels not in LABEL_MODES:
             raise ValueError(f"labels must be one of {LABEL_MODES}, got {labels!r}")
+        if camera not in CAMERA_MODES:
+            raise ValueError(f"camera must be one of {CAMERA_MODES}, got {camera!r}")
         self.labels = labels
         self.label_boxes: dict[str, Box] = {}
         for name, value in (("width", width), ("height", height)):
@@ -102,41 +114,26 @@ class Renderer:
         self._overlay: pygame.Surface | None = None
         self._font: pygame.font.Font | None = None
         self._labels: dict[str, pygame.Surface] = {}
+        self.camera = Camera(camera, (0, _CAPTION_H, width, height - _CAPTION_H))
+        self._view: View | None = None
 
     # ------------------------------------------------------------------ transform
 
-    def _fit(self, snapshot: Snapshot) -> tuple[float, float, float]:
-        """Scale (px/m) and screen position of the world origin (y flipped).
-
-        Fits the arena, or the content (plus 1 m) when the arena is unbounded.
-        """
-        if all(math.isfinite(v) for v in snapshot.arena):
-            lo, hi = np.array(snapshot.arena[:2]), np.array(snapshot.arena[2:])
-        else:
-            parts = [snapshot.positions, snapshot.course, *snapshot.obstacles]
-            pts = np.concatenate([np.reshape(p, (-1, 2)) for p in parts])
-            pts = pts[np.isfinite(pts).all(axis=1)]
-            pts = pts if len(pts) else np.zeros((1, 2))
-            lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
-        (xmin, ymin), (dx, dy) = lo, np.maximum(hi - lo, 1e-6)
-        avail_w = self.width - 2 * _MARGIN
-        avail_h = self.height - _CAPTION_H - 2 * _MARGIN
-        scale = max(float(min(avail_w / dx, avail_h / dy)), 1e-6)
-        ox = _MARGIN + (avail_w - scale * dx) / 2 - scale * xmin
-        oy = _CAPTION_H + _MARGIN + (avail_h - scale * dy) / 2 + scale * (ymin + dy)
-        return scale, float(ox), float(oy)
+    def view(self, snapshot: Snapshot) -> View:
+        """The camera's view of ``snapshot`` (the one its frame is, or will be, drawn with)."""
+        return self.camera.view(snapshot)
 
     def world_to_screen(self, snapshot: Snapshot, points: npt.ArrayLike) -> npt.NDArray[np.int64]:
         """Pixel coordinates ``(..., 2)`` (column, row) of world points ``(..., 2)``, m.
 
         Args:
-            snapshot: The frame whose arena fixes the transform.
+            snapshot: The frame whose view fixes the transform (see :meth:`view`).
             points: World coordinates, m.
 
         Returns:
             Rounded pixel coordinates, same leading shape as ``points``.
         """
-        return to_px(points, self._fit(snapshot))
+        return to_px(points, self.view(snapshot).fit)
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -176,6 +173,7 @@ class Renderer:
         self.screen = self.clock = self._background = self._overlay = self._font = None
         self._background_key = b""
         self._labels.clear()
+        self.camera.reset()
 
     # ------------------------------------------------------------------ drawing
 
@@ -198,11 +196,21 @@ class Renderer:
 
         screen = self.screen
         assert screen is not None
-        fit = self._fit(snapshot)
-        screen.blit(self._static_layer(snapshot, fit), (0, 0))
-        self._draw_trails(screen, snapshot, fit)
+        view = self.view(snapshot)
+        fit = view.fit
+        area = self.camera.area
+        screen.blit(self._static_layer(snapshot, view), (0, 0))
+        overlays.draw_trails(screen, snapshot, fit)
         self._draw_sensors(screen, snapshot, fit)
-        self._draw_robots(screen, snapshot, fit)
+        blocked = []
+        if self.camera.mode == "follow":
+            blocked.append(overlays.minimap_rect(snapshot, area))
+        self._draw_robots(screen, snapshot, fit, blocked)
+        overlays.draw_scale_bar(screen, self._font, view, area)
+        if snapshot.sensor_names:
+            overlays.draw_legend(screen, self._font, snapshot.sensors, snapshot.sensor_names, area)
+        if self.camera.mode == "follow":
+            overlays.draw_minimap(screen, snapshot, view, area)
         self._draw_caption(screen, snapshot)
         if self.render_mode == "human":
             assert self.clock is not None
@@ -210,26 +218,30 @@ class Renderer:
             self.clock.tick(self.fps)
             pygame.display.flip()
             return None
-        view = pygame.surfarray.pixels3d(screen)  # (W, H, 3) view; locks the surface
+        pixels = pygame.surfarray.pixels3d(screen)  # (W, H, 3) view; locks the surface
         try:
-            return np.ascontiguousarray(view.transpose(1, 0, 2), dtype=np.uint8)
+            return np.ascontiguousarray(pixels.transpose(1, 0, 2), dtype=np.uint8)
         finally:
-            del view  # unlock
+            del pixels  # unlock
 
-    def _static_layer(self, snapshot: Snapshot, fit: tuple[float, float, float]) -> pygame.Surface:
-        """Walls, obstacles and course, redrawn only when they change."""
+    def _static_layer(self, snapshot: Snapshot, view: View) -> pygame.Surface:
+        """Grid, walls, obstacles and course, redrawn only when they or the view change."""
         import pygame
 
+        fit = view.fit
         digest = hashlib.blake2b(np.asarray(snapshot.arena, dtype=np.float64).tobytes())
+        digest.update(np.asarray(fit, dtype=np.float64).tobytes())
         digest.update(np.ascontiguousarray(snapshot.course, dtype=np.float64).tobytes())
         for obstacle in snapshot.obstacles:
             digest.update(np.ascontiguousarray(obstacle, dtype=np.float64).tobytes() + b"|")
         key = digest.digest()
         if self._background is not None and key == self._background_key:
             return self._background
-        surf = pygame.Surface((self.width, self.height))
+        surf = self._background or pygame.Surface((self.width, self.height))
         surf.fill(PALETTE["background"])
         pygame.draw.rect(surf, PALETTE["caption"], (0, 0, self.width, _CAPTION_H))
+        if self.camera.mode == "follow":
+            overlays.draw_grid(surf, view, self.camera.area)
         if all(math.isfinite(v) for v in snapshot.arena):
             xmin, ymin, xmax, ymax = snapshot.arena
             corners = [(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)]
@@ -246,26 +258,6 @@ class Renderer:
             dashed(surf, PALETTE["course"], to_px(snapshot.course, fit), dash=8, gap=6, width=2)
         self._background, self._background_key = surf, key
         return surf
-
-    def _draw_trails(
-        self, screen: pygame.Surface, snapshot: Snapshot, fit: tuple[float, float, float]
-    ) -> None:
-        import pygame
-
-        trails = np.asarray(snapshot.trails, dtype=np.float64)
-        if trails.ndim != 3 or trails.shape[1] < 2:
-            return
-        px = to_px(trails, fit)
-        chunks = np.array_split(np.arange(trails.shape[1]), len(_TRAIL_FADE))
-        for i in range(trails.shape[0]):
-            base = PALETTE["leader"] if i == snapshot.leader else PALETTE["follower"]
-            for share, idx in zip(_TRAIL_FADE, chunks, strict=True):
-                if len(idx) == 0:
-                    continue
-                # include the previous point so chunks join up
-                seg = px[i, max(int(idx[0]) - 1, 0) : int(idx[-1]) + 1].tolist()
-                if len(seg) >= 2:
-                    pygame.draw.lines(screen, blend(base, share), False, seg, 2)
 
     def _draw_sensors(
         self, screen: pygame.Surface, snapshot: Snapshot, fit: tuple[float, float, float]
@@ -298,16 +290,26 @@ class Renderer:
             screen.blit(overlay, rect.topleft, area=rect)
             overlay.fill((0, 0, 0, 0), rect)
             lines.append((i, target, seen))
+        width = 2 if scale >= 60 else 1
         for i, target, seen in lines:
             a, b = px[i].astype(np.float64), px[target].astype(np.float64)
             if seen:
-                pygame.draw.line(screen, PALETTE["seen"], a.tolist(), b.tolist(), 2)
+                pygame.draw.line(screen, PALETTE["seen"], a.tolist(), b.tolist(), width)
             else:
-                dashed(screen, PALETTE["unseen"], np.stack([a, b]), dash=5, gap=5, width=1)
-            arrow(screen, a, b, float(radii_px[i]), float(radii_px[target]))
+                dashed(screen, PALETTE["unseen"], np.stack([a, b]), dash=5, gap=5, width=width)
+            sensor = snapshot.sensors[i] if i < len(snapshot.sensors) else ""
+            colour = overlays.sensor_colour(sensor, snapshot.sensor_names)
+            arrow(screen, a, b, float(radii_px[i]), float(radii_px[target]), colour, width + 1)
+            if bool(snapshot.lost[i]):
+                tx, ty = px[target].tolist()
+                overlays.draw_lost_target(screen, tx, ty, float(radii_px[target]))
 
     def _draw_robots(
-        self, screen: pygame.Surface, snapshot: Snapshot, fit: tuple[float, float, float]
+        self,
+        screen: pygame.Surface,
+        snapshot: Snapshot,
+        fit: tuple[float, float, float],
+        blocked: list[tuple[int, int, int, int]],
     ) -> None:
         import pygame
 
@@ -334,7 +336,11 @@ class Renderer:
                 d = 0.75 * r + 3
                 pygame.draw.line(screen, PALETTE["lost"], (cx - d, cy - d), (cx + d, cy + d), 3)
                 pygame.draw.line(screen, PALETTE["lost"], (cx - d, cy + d), (cx + d, cy - d), 3)
-        self._draw_labels(screen, snapshot, px, fit[0])
+            if i < len(snapshot.waiting) and snapshot.waiting[i]:
+                overlays.draw_waiting(screen, cx, cy, r)
+                bx, by, size = overlays.waiting_badge(cx, cy, r)
+                blocked.append((bx - size, by - size, 2 * size, 2 * size))
+        self._draw_labels(screen, snapshot, px, fit[0], blocked)
 
     def _draw_labels(
         self,
@@ -342,6 +348,7 @@ class Renderer:
         snapshot: Snapshot,
         px: npt.NDArray[np.int64],
         scale: float,
+        blocked: list[tuple[int, int, int, int]],
     ) -> None:
         """Robot names where they fit (see :mod:`formation_env.envs.labels`)."""
         self.label_boxes = {}
@@ -359,7 +366,7 @@ class Renderer:
             sizes[i] = surface.get_size()
         radii = np.maximum(np.asarray(snapshot.radii, dtype=np.float64) * scale, 3.0)
         frame = (0, _CAPTION_H, self.width, self.height - _CAPTION_H)
-        boxes = place_labels(px, radii, sizes, list(surfaces), frame)
+        boxes = place_labels(px, radii, sizes, list(surfaces), frame, [Box(*b) for b in blocked])
         for i, box in boxes.items():
             screen.blit(surfaces[i], (box.x, box.y))
             self.label_boxes[snapshot.names[i]] = box
@@ -367,9 +374,9 @@ class Renderer:
     def _draw_caption(self, screen: pygame.Surface, snapshot: Snapshot) -> None:
         if self._font is None:
             return
-        parts = [snapshot.title] if snapshot.title else []
-        parts += [f"t = {snapshot.time:6.2f} s", f"step {snapshot.step}"]
-        text = self._font.render("   ".join(parts), True, PALETTE["text"], PALETTE["caption"])
+        text = self._font.render(
+            overlays.caption(snapshot, self.width // 7), True, PALETTE["text"], PALETTE["caption"]
+        )
         screen.blit(text, (6, (_CAPTION_H - text.get_height()) // 2))
 
     def _label(self, text: str) -> pygame.Surface | None:

@@ -44,6 +44,14 @@ class Snapshot:
         time: Simulated time, s.
         step: Step count.
         title: A short caption (scenario and course names).
+        sensors: Name of each robot's active sensor (``""``: none), which
+            colours its control-graph edge; empty: every edge in one colour.
+        sensor_names: The team's sensor names in a fixed order, which gives
+            each its colour (the same in every frame).
+        waiting: Per robot, whether it waits for a switch of the control
+            graph (what the switching protocol says; empty: nobody).
+        switches: Switches of the control graph so far (``None``: not known,
+            not shown).
     """
 
     names: tuple[str, ...]
@@ -65,3 +73,7 @@ class Snapshot:
     time: float
     step: int
     title: str = ""
+    sensors: tuple[str, ...] = ()
+    sensor_names: tuple[str, ...] = ()
+    waiting: tuple[bool, ...] = ()
+    switches: int | None = None

@@ -61,7 +61,7 @@ def make_snapshot(step: int = 7) -> Snapshot:
 
 @pytest.fixture
 def renderer() -> Iterator[Renderer]:
-    r = Renderer("rgb_array")
+    r = Renderer("rgb_array", camera="arena")
     yield r
     r.close()
 
@@ -89,7 +89,7 @@ def test_deterministic(renderer: Renderer) -> None:
     snap = make_snapshot()
     a = renderer.render(snap)
     b = renderer.render(snap)
-    other = Renderer("rgb_array")
+    other = Renderer("rgb_array", camera="arena")
     try:
         c = other.render(snap)
     finally:
