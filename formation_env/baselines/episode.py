@@ -95,6 +95,7 @@ def run_episode(
     seed: int | None = None,
     video: str | Path | None = None,
     fps: int | None = None,
+    every: int = 1,
 ) -> EpisodeResult:
     """Run ``policy`` in ``env`` for one episode and score it.
 
@@ -106,6 +107,7 @@ def run_episode(
         video: Write the episode as a video here (``.mp4``, ``.gif``; needs the
             ``viz`` extra and an env made with ``render_mode="rgb_array"``).
         fps: Frames per second of the video (default: the env's ``render_fps``).
+        every: Keep one frame in ``every`` steps (and the last), for a shorter video.
 
     Raises:
         ScenarioError: ``video`` is given but the env does not render frames
@@ -122,7 +124,7 @@ def run_episode(
     recorder = EpisodeRecorder(env.options.dt, formation)
     frames: list[np.ndarray] = []
     if video is not None:
-        frames.append(env.render())
+        frames.append(_frame(env, policy))
     terminated = False
     while env.agents:
         actions = policy.act(observations)
@@ -130,8 +132,8 @@ def run_episode(
         observations, _, terminations, _, infos = env.step(actions)
         recorder.record(infos, speed)
         terminated = terminated or any(terminations.values())
-        if video is not None:
-            frames.append(env.render())
+        if video is not None and (recorder.steps % every == 0 or not env.agents):
+            frames.append(_frame(env, policy))
     stats = getattr(policy, "stats", None)
     if video is not None:
         write_video(video, frames, fps or env.metadata["render_fps"])
@@ -147,6 +149,16 @@ def run_episode(
         scenario=env.scenario.name,
         course=env.options.course.name,
     )
+
+
+def _frame(env: Any, policy: Policy) -> np.ndarray:
+    """``env``'s frame, showing who waits for a switch when ``policy`` runs the protocol."""
+    protocol = getattr(policy, "protocol", None)
+    if protocol is not None and hasattr(env, "annotate"):
+        waiting = [name for name, robot in protocol.robots.items() if robot.waiting]
+        env.annotate(waiting, protocol.stats.switches)
+    frame: np.ndarray = env.render()
+    return frame
 
 
 def write_video(path: str | Path, frames: Sequence[np.ndarray], fps: int) -> None:

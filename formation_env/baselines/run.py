@@ -43,6 +43,8 @@ def run_scripted(
     max_cycles: int = 1500,
     video: str | Path | None = None,
     policy_params: dict[str, Any] | None = None,
+    video_every: int = 1,
+    video_fps: int | None = None,
     **env_options: Any,
 ) -> EpisodeResult:
     """Run one episode of the scripted ``policy`` and score it.
@@ -63,6 +65,8 @@ def run_scripted(
         video: Write a video of the episode here (``.mp4`` or ``.gif``; missing
             directories are created).
         policy_params: Controller gains and protocol settings by name.
+        video_every: Keep one frame in this many steps in the video (and the last).
+        video_fps: Frames per second of the video (default: the env's, 10).
         **env_options: Further options of ``formation_v0``.
 
     Raises:
@@ -91,6 +95,6 @@ def run_scripted(
     )
     try:
         scripted = make_policy(policy, env, **(policy_params or {}))
-        return run_episode(env, scripted, seed=seed, video=video)
+        return run_episode(env, scripted, seed=seed, video=video, fps=video_fps, every=video_every)
     finally:
         env.close()

@@ -24,6 +24,7 @@ def _run(args: argparse.Namespace) -> int:
     from formation_env.baselines.run import run_scripted
     from formation_env.learning import model_directory
 
+    view = _view(args)
     common: dict[str, Any] = {
         "faults": args.fault,
         "message_loss": args.message_loss,
@@ -42,6 +43,7 @@ def _run(args: argparse.Namespace) -> int:
                 noise=args.noise or "default",
                 policy_params=dict(args.param),
                 **common,
+                **view,
             )
         except ScenarioError as error:
             raise as_param_error(error, args.param) from None
@@ -50,6 +52,11 @@ def _run(args: argparse.Namespace) -> int:
 
         if args.param:
             raise ScenarioError("--param", "sets scripted policies' gains, not a model's")
+        if view:
+            option = "--camera" if "render_camera" in view else "--labels"
+            raise ScenarioError(
+                option, "sets scripted policies' videos; a model's uses the default"
+            )
         result = run_learned(args.policy, args.scenario, args.course, noise=args.noise, **common)
     else:
         raise ScenarioError(
@@ -70,6 +77,24 @@ def _run(args: argparse.Namespace) -> int:
     if args.video:
         print(f"wrote {args.video}")
     return 0
+
+
+def _view(args: argparse.Namespace) -> dict[str, Any]:
+    """The env options of ``--camera`` and ``--labels`` that were given, checked."""
+    from formation_env.envs.camera import CAMERA_MODES
+    from formation_env.envs.labels import LABEL_MODES
+
+    view: dict[str, Any] = {}
+    for option, value, modes, name in (
+        ("--camera", args.camera, CAMERA_MODES, "render_camera"),
+        ("--labels", args.labels, LABEL_MODES, "render_labels"),
+    ):
+        if value is None:
+            continue
+        if value not in modes:
+            raise ScenarioError(option, f"must be one of {', '.join(modes)}, got {value!r}")
+        view[name] = value
+    return view
 
 
 def add_episode_commands(sub: Any) -> None:
@@ -117,6 +142,16 @@ def add_episode_commands(sub: Any) -> None:
     run.add_argument("--max-cycles", type=int, default=1500, help="steps before truncation")
     run.add_argument(
         "--video", help="write the episode to this .mp4 or .gif (directories are created)"
+    )
+    run.add_argument(
+        "--camera",
+        help="the video's view: follow (the team, zoomed in, with a mini-map; the default) "
+        "or arena (the whole arena)",
+    )
+    run.add_argument(
+        "--labels",
+        help="robots named in the video: all (the default, where names fit), key (the leader, "
+        "lost and faulty robots) or none",
     )
     run.add_argument(
         "--param",

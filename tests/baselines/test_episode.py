@@ -255,3 +255,17 @@ def test_run_bad_input_is_one_line_and_status_2(capsys, argv, field) -> None:
     status, out, err = _cli(capsys, "run", "--max-cycles", "3", *argv)
     assert status == 2 and out == ""
     assert err.count("\n") == 1 and field in err
+
+
+def test_a_video_keeps_one_frame_in_every_and_shows_who_waits(tmp_path):
+    iio = pytest.importorskip("imageio.v3")
+    pytest.importorskip("pygame")
+    from formation_env.baselines import run_scripted
+
+    path = tmp_path / "x.gif"
+    result = run_scripted(
+        "dynamic", "aibo-diamond", max_cycles=25, video=path, video_every=10, video_fps=4
+    )
+    assert result.steps == 25
+    frames = iio.imread(path, index=None)
+    assert frames.shape[0] == 4  # steps 0, 10, 20 and the last, 25

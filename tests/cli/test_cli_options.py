@@ -103,6 +103,8 @@ def test_library_entry_points_name_a_negative_seed(tmp_path: Path) -> None:
         (["run", "--noise", "loud"], "--noise", "blob-bursts"),
         (["run", "--fault", "stuck-pan:Nobody:60"], "faults[0].robot", "Shayke"),
         (["run", "--param", "nokey=1"], "--param nokey", "timeout"),
+        (["run", "--camera", "zoom"], "--camera", "follow, arena"),
+        (["run", "--labels", "some"], "--labels", "all, key, none"),
         (["evaluate", "--experiment", "nope"], "--experiment", "switching"),
         (["evaluate", "--backend", "nope"], "--backend", "ray"),
         (["train", "--algo", "nope"], "--algo", "maskable-ppo"),
