@@ -177,8 +177,33 @@ def write_video(path: str | Path, frames: Sequence[np.ndarray], fps: int) -> Non
         raise ScenarioError("video", "needs imageio: pip install 'formation-env[viz]'") from exc
     with new_file(path, "video") as partial:
         if partial.suffix.lower() == ".gif":
-            imageio.mimsave(partial, list(frames), duration=1000.0 / fps, loop=0)
+            _write_gif(partial, frames, fps)
         else:
             with imageio.get_writer(partial, fps=fps, macro_block_size=16) as writer:
                 for frame in frames:
                     writer.append_data(frame)
+
+
+def _write_gif(path: Path, frames: Sequence[np.ndarray], fps: int) -> None:
+    """A looping GIF with one palette for every frame, taken from a sample of them.
+
+    The frames are flat drawings of few colours, so one shared 128-colour
+    palette without dithering keeps them sharp, the file small and the
+    writing fast (several times faster than a palette per frame).
+    """
+    from PIL import Image
+
+    if not frames:
+        raise ScenarioError("video", "no frames to write")
+    sample = np.concatenate(list(frames[:: max(1, len(frames) // 6)]), axis=0)
+    palette = Image.fromarray(sample).quantize(
+        colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
+    )
+    images = [
+        Image.fromarray(np.asarray(f)).quantize(palette=palette, dither=Image.Dither.NONE)
+        for f in frames
+    ]
+    duration = round(1000.0 / fps)
+    images[0].save(
+        path, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0
+    )

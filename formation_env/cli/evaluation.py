@@ -30,6 +30,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         progress=progress(args),
         figures=not args.no_figures,
         sweep=args.sweep,
+        videos=not args.no_videos,
     )
     for name, report in reports.items():
         print(f"{name}: wrote {report.parent}/ (report: {report})")
@@ -55,6 +56,7 @@ def _compare(args: argparse.Namespace) -> int:
         out=args.out,
         progress=progress(args),
         figures=not args.no_figures,
+        videos=not args.no_videos,
     )
     print(f"wrote {report.parent}/ (report: {report})")
     return 0
@@ -127,6 +129,11 @@ def add_evaluation_commands(sub: Any) -> None:
     add_progress(evaluate)
     evaluate.add_argument("--no-figures", action="store_true", help="no PNG figures")
     evaluate.add_argument(
+        "--no-videos",
+        action="store_true",
+        help="no animation of each condition's median trial (GIFs under animations/)",
+    )
+    evaluate.add_argument(
         "--sweep",
         help="noise: run every trial under each model of the pre-registered noise family and "
         "give each verdict its robustness",
@@ -161,6 +168,11 @@ def add_evaluation_commands(sub: Any) -> None:
     )
     add_progress(compare)
     compare.add_argument("--no-figures", action="store_true", help="no PNG figures")
+    compare.add_argument(
+        "--no-videos",
+        action="store_true",
+        help="no animation of each condition's median trial (GIFs under animations/)",
+    )
     compare.set_defaults(func=_compare)
 
     tasks = sub.add_parser("tasks", help="list the reassignment tasks the leaderboard runs")

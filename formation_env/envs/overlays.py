@@ -230,23 +230,29 @@ def draw_legend(
 def caption(snapshot: Snapshot, room: int = 90) -> str:
     """The caption: title, time, step, switches so far and who waits, in ``room`` characters.
 
-    Waiting robots that do not fit are counted (``+3``) instead of named.
+    When it is too long, the step goes first, then the course from the title;
+    waiting robots that do not fit are counted (``+3``) instead of named.
     """
-    parts = [snapshot.title] if snapshot.title else []
-    parts += [f"t = {snapshot.time:.1f} s", f"step {snapshot.step}"]
-    if snapshot.switches is not None:
-        parts.append(f"switches {snapshot.switches}")
+    title = snapshot.title
+    time, step = f"t = {snapshot.time:.1f} s", f"step {snapshot.step}"
+    switches = [] if snapshot.switches is None else [f"switches {snapshot.switches}"]
+    candidates = [
+        [title, time, step, *switches],
+        [title, time, *switches],
+        [title.split(" / ")[0], time, *switches],
+    ]
     waiting = [n for n, w in zip(snapshot.names, snapshot.waiting, strict=False) if w]
-    text = "   ".join(parts)
-    if waiting:
-        shown = list(waiting)
-        while True:
-            more = len(waiting) - len(shown)
-            line = f"{text}   waiting: {', '.join(shown)}" + (f" +{more}" if more else "")
-            if len(line) <= room or len(shown) <= 1:
+    line = ""
+    for parts in candidates:
+        text = "   ".join(p for p in parts if p)
+        for shown in range(len(waiting), 0, -1):
+            more = len(waiting) - shown
+            line = f"{text}   waiting: {', '.join(waiting[:shown])}" + (f" +{more}" if more else "")
+            if len(line) <= room:
                 return line
-            shown.pop()
-    return text
+        if not waiting and len(text) <= room:
+            return text
+    return line or text
 
 
 def draw_trails(

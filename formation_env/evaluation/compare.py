@@ -37,6 +37,13 @@ import numpy as np
 from formation_env.arguments import check_seed, check_whole
 from formation_env.baselines import METRIC_KEYS, POLICIES
 from formation_env.errors import ScenarioError
+from formation_env.evaluation.animations import (
+    FOLDER,
+    animations_section,
+    keep_frames,
+    render_options,
+    write_animations,
+)
 from formation_env.evaluation.experiments import THRESHOLDS
 from formation_env.evaluation.report import markdown_table, means_table, p_table
 from formation_env.evaluation.summary import summarise, write_csv
@@ -149,6 +156,7 @@ def run_policy(
     faults: tuple[str, ...] = (),
     message_loss: float = 0.0,
     trained_on: str | None = None,
+    **video: Any,
 ) -> dict[str, Any]:
     """One episode of a scripted policy, a chooser or a model, as a row (the evaluation's columns).
 
@@ -157,7 +165,9 @@ def run_policy(
     mechanics, at the same decision points. ``faults`` (in the syntax of
     :meth:`~formation_env.world.config.Fault.from_spec`) and ``message_loss``
     apply to both. A model must have been trained on ``trained_on`` (default:
-    ``scenario``).
+    ``scenario``). ``video`` (a path) and its options (``video_every``,
+    ``video_fps``, ``render_width``, ``render_height``) draw the episode, the
+    same with or without them.
     """
     kind = policy_kind(policy)
     condition = f"{policy}/{big_loss}"
@@ -175,7 +185,8 @@ def run_policy(
                 noise=noise,
                 max_cycles=max_cycles,
                 focus=focus,
-            )
+            ),
+            **video,
         )
         return {"kind": kind, **row}
     from formation_env.wrappers.reassignment import Reassignment, choose
@@ -188,6 +199,7 @@ def run_policy(
         max_cycles=max_cycles,
         faults=tuple(Fault.from_spec(f) for f in faults),
         channel=ChannelConfig(loss=message_loss),
+        **render_options(video),
     )
     learned: Any = None
     if kind == "model":
@@ -196,6 +208,7 @@ def run_policy(
         _check_model(policy, trained_on or str(scenario))
         learned = load_policy(policy)
     rng = np.random.default_rng(seed)
+    frames = keep_frames(process, int(video.get("video_every", 1))) if video else None
     process.reset(seed)
     while not process.done:
         if learned is not None:
@@ -204,6 +217,11 @@ def run_policy(
             slot = choose(policy, process, rng)
         process.apply(slot)
         process.advance()
+    if frames is not None:
+        from formation_env.baselines.episode import write_video
+
+        frames.append(process.env.render())
+        write_video(video["video"], frames, int(video.get("video_fps") or 10))
     metrics = process.metrics()
     row = {
         "kind": kind,
@@ -250,8 +268,12 @@ def compare(
     out: str | Path = "results/compare",
     progress: bool | None = True,
     figures: bool = True,
+    videos: bool = True,
 ) -> Path:
     """Run every policy on the same seeds and thresholds; write rows, summary, figures, report.
+
+    With ``videos``, each condition (policy and threshold) gets the animation
+    of its trial nearest the median ``connected_pct`` (:mod:`.animations`).
 
     Returns:
         The path of ``report.md`` in ``out``.
@@ -299,10 +321,31 @@ def compare(
         text = json.dumps(document, indent=1, allow_nan=False)
         (work / "summary.json").write_text(text + "\n")
         drawn = _figures(summary, work / "figures") if figures else []
-        (work / "report.md").write_text(
-            _report(policies, scenario, course, trials, seed, summary, drawn)
-        )
+        text = _report(policies, scenario, course, trials, seed, summary, drawn)
+        if videos:
+            text += "\n" + _animations(rows, plan, work)
+        (work / "report.md").write_text(text)
     return root / "report.md"
+
+
+def _animations(rows: list[dict[str, Any]], plan: list[CompareTrial], work: Path) -> str:
+    def run(index: int, path: Path, options: dict[str, Any]) -> None:
+        t = plan[index]
+        run_policy(
+            t.policy,
+            t.scenario,
+            t.course,
+            t.seed,
+            big_loss=t.big_loss,
+            noise=t.noise,
+            max_cycles=t.max_cycles,
+            focus=t.focus,
+            video=path,
+            **options,
+        )
+
+    made = write_animations(rows, ("policy", "big_loss"), _SHOWN[0], work / FOLDER, run)
+    return animations_section(made)
 
 
 _SHOWN = ("connected_pct", "formation_pct_both", "course_time_s", "position_error_mm", "switches")

@@ -10,7 +10,10 @@ For each experiment, :func:`evaluate` runs its trials and writes
   verdicts against the thesis;
 * ``figures/*.png``: the analogues of the thesis's figures;
 * ``graphs/`` (``heterogeneous``): each team's control graph as JSON and PNG;
-* ``report.md``: the tables, the figures and the verdicts.
+* ``animations/*.gif``: per condition, a short animation of its trial nearest
+  the median of the experiment's main metric (:mod:`.animations`; not with
+  ``videos=False``);
+* ``report.md``: the tables, the figures, the animations and the verdicts.
 
 The directory is written under a temporary name and renamed when complete, so
 an interrupted run leaves the previous results intact and nothing half-way.
@@ -37,7 +40,7 @@ from formation_env.evaluation.spec import Experiment
 from formation_env.evaluation.stats import detectable_effect
 from formation_env.evaluation.summary import summarise, write_csv
 from formation_env.evaluation.sweep import SWEEPS, add_robustness, describe_models, swept_trials
-from formation_env.evaluation.trials import PER_ROBOT_KEYS, check_backend, run_trials
+from formation_env.evaluation.trials import PER_ROBOT_KEYS, Trial, check_backend, run_trials
 from formation_env.files import check_output, new_directory
 from formation_env.jsonable import json_ready
 from formation_env.world.noise import NOISE_FAMILY
@@ -86,6 +89,7 @@ def evaluate(
     progress: bool | None = True,
     figures: bool = True,
     sweep: str | None = None,
+    videos: bool = True,
 ) -> dict[str, Path]:
     """Run experiments and write each one's results to ``out/<name>/``.
 
@@ -108,6 +112,8 @@ def evaluate(
         progress: Show a progress bar over trials (``None``: only on a terminal).
         figures: Draw the PNG figures (needs matplotlib, the ``viz`` extra).
         sweep: ``None``, or ``"noise"``: run under every model of the family.
+        videos: Write each condition's animation (needs pygame and pillow,
+            the ``viz`` extra).
 
     Returns:
         Per experiment, the path of its ``report.md``.
@@ -140,6 +146,7 @@ def evaluate(
             workers=workers,
             backend=backend,
             noise_models=models,
+            plan=plans[name] if videos else (),
         )
     return reports
 
@@ -164,19 +171,24 @@ def run_experiment(
     workers: int = 1,
     backend: str = "local",
     noise_models: Sequence[str] = (),
+    plan: Sequence[Trial] = (),
 ) -> Path:
     """Summarise, judge, draw and report ``rows`` of ``spec`` into ``out/<name>/``.
 
     With ``noise_models`` (a sweep), ``rows`` hold every model's rows: the
     tables and verdicts are the first model's, and every verdict gains
-    ``robustness`` and ``by_noise`` (see :func:`evaluate`).
+    ``robustness`` and ``by_noise`` (see :func:`evaluate`). With ``plan``, the
+    trials of ``rows`` in their order, each condition gets its animation.
 
     Returns:
         The path of ``report.md``.
     """
     every = rows
+    trials_of = list(plan)
     if noise_models:
-        rows = [r for r in every if r.get("noise") == noise_models[0]]
+        kept = [k for k, r in enumerate(every) if r.get("noise") == noise_models[0]]
+        rows = [every[k] for k in kept]
+        trials_of = [trials_of[k] for k in kept] if trials_of else []
     metrics = _metrics(rows)
     summary = summarise(rows, by=spec.by, compare=spec.compare, metrics=metrics)
     found = verdicts(rows, spec)
@@ -205,6 +217,10 @@ def run_experiment(
         graphs = ""
         if spec.graphs:
             graphs = graphs_section(spec.graphs, work / "graphs", figures)
+        if trials_of:
+            from formation_env.evaluation.animations import experiment_animations
+
+            graphs += "\n" + experiment_animations(spec, rows, trials_of, work)
         text = _report(
             spec, summary, found, drawn, graphs, trials, seed, elapsed, workers, backend, len(rows)
         )

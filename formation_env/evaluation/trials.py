@@ -117,11 +117,14 @@ class Trial:
     detection: DetectionModel | None = None
 
 
-def run_trial(trial: Trial) -> dict[str, Any]:
+def run_trial(trial: Trial, **video: Any) -> dict[str, Any]:
     """Run one trial and flatten it into a row.
 
     Args:
         trial: The trial.
+        **video: ``video`` (a path) and the options that shape it, as
+            :func:`~formation_env.baselines.run.run_scripted` takes them (the
+            episode is the same with or without).
 
     Returns:
         The columns :data:`TRIAL_COLUMNS` (``faults`` joined by ``;``,
@@ -144,6 +147,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
         max_cycles=trial.max_cycles,
         policy_params=dict(trial.policy_params) or None,
         **_noise(trial),
+        **video,
     )
     return _row(trial, result)
 

@@ -144,3 +144,20 @@ def test_pettingzoo_render_test_passes_with_either_camera(camera):
             render_mode=render_mode, max_cycles=10, render_camera=camera
         )
     )
+
+
+def test_the_caption_names_waiting_robots_and_fits_its_room():
+    from dataclasses import replace
+
+    from formation_env.envs.overlays import caption
+
+    env = formation_env.parallel_env("stairs-9-mixed", "turns")
+    env.reset(seed=0)
+    env.annotate(env.possible_agents[:6], switches=3)
+    snap = env.snapshot()
+    wide = caption(snap, 200)
+    assert "switches 3" in wide and "waiting: r0, r1, r2, r3, r4, r5" in wide
+    narrow = caption(snap, 56)
+    assert len(narrow) <= 56 and "switches 3" in narrow and narrow.endswith(("+5", "+4", "+3"))
+    assert "step" not in narrow
+    assert "waiting" not in caption(replace(snap, waiting=()), 56)
