@@ -218,11 +218,10 @@ class Renderer:
             self.clock.tick(self.fps)
             pygame.display.flip()
             return None
-        pixels = pygame.surfarray.pixels3d(screen)  # (W, H, 3) view; locks the surface
-        try:
-            return np.ascontiguousarray(pixels.transpose(1, 0, 2), dtype=np.uint8)
-        finally:
-            del pixels  # unlock
+        # Rows of RGB bytes, as the array is laid out: an order of magnitude
+        # faster than copying the transposed (W, H, 3) view of surfarray.
+        data = bytearray(pygame.image.tobytes(screen, "RGB"))
+        return np.frombuffer(data, dtype=np.uint8).reshape(self.height, self.width, 3)
 
     def _static_layer(self, snapshot: Snapshot, view: View) -> pygame.Surface:
         """Grid, walls, obstacles and course, redrawn only when they or the view change."""
