@@ -26,7 +26,7 @@ $(STAMP): pyproject.toml
 # A reduced evaluation: every experiment at 5 trials per condition, under each of the five
 # noise models of the pre-registered family (about 6 minutes).
 demo: install
-	$(BIN)/formation-env evaluate --experiment all --trials 5 --workers 2 --sweep noise --out $(RESULTS)
+	$(BIN)/formation-env evaluate --experiment all --trials 5 --workers 2 --sweep noise --no-videos --out $(RESULTS)
 	@echo "reports: $(RESULTS)/*/report.md"
 
 lint: install
