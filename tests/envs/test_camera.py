@@ -161,3 +161,29 @@ def test_the_caption_names_waiting_robots_and_fits_its_room():
     assert len(narrow) <= 56 and "switches 3" in narrow and narrow.endswith(("+5", "+4", "+3"))
     assert "step" not in narrow
     assert "waiting" not in caption(replace(snap, waiting=()), 56)
+
+
+@pytest.mark.parametrize("scenario", ["stairs-9-mixed", "grid-16-type4"])
+def test_names_never_overlap_each_other_or_the_minimap_over_an_episode(scenario):
+    pytest.importorskip("pygame")
+    from formation_env.envs.labels import Box
+    from formation_env.envs.overlays import minimap_rect
+
+    env = formation_env.parallel_env(scenario, "turns", render_mode="rgb_array", max_cycles=300)
+    policy = make_policy("dynamic", env)
+    observations, _ = env.reset(seed=0)
+    policy.reset()
+    named = 0
+    while env.agents:
+        observations, *_ = env.step(policy.act(observations))
+        if env._core.steps[0] % 25:
+            continue
+        env.render()
+        renderer = env._renderer
+        boxes = list(renderer.label_boxes.values())
+        minimap = Box(*minimap_rect(env.snapshot(), renderer.camera.area))
+        assert not any(a.overlaps(b) for k, a in enumerate(boxes) for b in boxes[:k])
+        assert not any(b.overlaps(minimap) for b in boxes)
+        named += len(boxes)
+    env.close()
+    assert named > 0
