@@ -194,8 +194,13 @@ def write_animations(
     return made
 
 
-def animations_section(animations: Sequence[Animation]) -> str:
-    """The report's section: each condition's animation under its name, with what it shows."""
+def animations_section(animations: Sequence[Animation], compare: str | None = None) -> str:
+    """The report's section: each condition's animation, with its seed and value.
+
+    With ``compare`` (a column of every condition, e.g. ``policy``), the
+    animations of conditions that differ only in it stand side by side in one
+    table row (``static`` beside ``dynamic``); otherwise one after another.
+    """
     if not animations:
         return ""
     metric = animations[0].metric
@@ -208,14 +213,35 @@ def animations_section(animations: Sequence[Animation]) -> str:
         f"for a switch). One frame in every few steps, at {FPS} frames per second.",
         "",
     ]
-    for a in animations:
-        name = ", ".join(f"{k} {v}" for k, v in a.condition.items()) or "all trials"
+
+    def name_of(condition: Mapping[str, Any]) -> str:
+        return ", ".join(f"{k} {v}" for k, v in condition.items()) or "all trials"
+
+    def cell(a: Animation) -> str:
+        shown = f"{a.value:.4g} (median {a.median:.4g})"
+        return f"![{name_of(a.condition)}, seed {a.seed}]({a.path})<br>seed {a.seed}: {shown}"
+
+    if compare is not None and all(compare in a.condition for a in animations):
+        columns = list(dict.fromkeys(str(a.condition[compare]) for a in animations))
+        rows: dict[str, dict[str, Animation]] = {}
+        for a in animations:
+            rest = {k: v for k, v in a.condition.items() if k != compare}
+            rows.setdefault(name_of(rest), {})[str(a.condition[compare])] = a
         lines += [
-            f"### {name}",
+            f"| | {' | '.join(f'{compare} {c}' for c in columns)} |",
+            f"|---|{'---|' * len(columns)}",
+        ]
+        for name, cells in rows.items():
+            row = [cell(cells[c]) if c in cells else "" for c in columns]
+            lines.append(f"| {name} | {' | '.join(row)} |")
+        return "\n".join([*lines, ""])
+    for a in animations:
+        lines += [
+            f"### {name_of(a.condition)}",
             "",
             f"Seed {a.seed}: `{metric}` {a.value:.4g} (median {a.median:.4g}).",
             "",
-            f"![{name}, seed {a.seed}]({a.path})",
+            f"![{name_of(a.condition)}, seed {a.seed}]({a.path})",
             "",
         ]
     return "\n".join(lines)
@@ -235,7 +261,8 @@ def experiment_animations(
     started = time.perf_counter()
     made = write_animations(rows, spec.by, main_metric(spec), work / FOLDER, run)
     took = time.perf_counter() - started
-    return animations_section(made) + f"\n(The animations took {took:.1f} s to write.)\n"
+    section = animations_section(made, spec.compare)
+    return section + f"\n(The animations took {took:.1f} s to write.)\n"
 
 
 def render_options(video: dict[str, Any]) -> dict[str, Any]:

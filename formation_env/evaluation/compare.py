@@ -345,7 +345,7 @@ def _animations(rows: list[dict[str, Any]], plan: list[CompareTrial], work: Path
         )
 
     made = write_animations(rows, ("policy", "big_loss"), _SHOWN[0], work / FOLDER, run)
-    return animations_section(made)
+    return animations_section(made, "policy")
 
 
 _SHOWN = ("connected_pct", "formation_pct_both", "course_time_s", "position_error_mm", "switches")

@@ -84,7 +84,22 @@ def test_evaluate_links_one_animation_per_condition_of_the_median_trial(tmp_path
         again = run_trial(plan[index])
         assert again["seed"] == int(row["seed"])
         assert again[metric] == pytest.approx(float(row[metric]))
-        assert f"`{metric}` {float(row[metric]):.4g}" in report.read_text()
+        assert f"seed {row['seed']}: {float(row[metric]):.4g}" in report.read_text()
+
+
+def test_conditions_differing_in_the_compared_column_stand_side_by_side():
+    from formation_env.evaluation.animations import Animation, animations_section
+
+    made = [
+        Animation({"policy": p, "big_loss": b}, f"animations/{p}-{b}.gif", 1, "m", 2.0, 2.0, 9)
+        for b in (4, 20)
+        for p in ("static", "dynamic")
+    ]
+    text = animations_section(made, "policy")
+    assert "| | policy static | policy dynamic |" in text
+    row = next(line for line in text.splitlines() if line.startswith("| big_loss 20 |"))
+    assert row.index("static-20.gif") < row.index("dynamic-20.gif")
+    assert "### " in animations_section(made)  # without a compared column: one by one
 
 
 def test_no_videos_writes_none(tmp_path):
