@@ -162,19 +162,25 @@ def draw_minimap(
     return rect
 
 
+def _gap(r: float) -> float:
+    """Px between a body of radius ``r`` px and a ring round it: small bodies, thin gaps."""
+    return min(4.0, max(2.0, 0.25 * r))
+
+
 def waiting_badge(cx: int, cy: int, r: float) -> tuple[int, int, int]:
     """Centre and radius of the pause badge of a body at ``(cx, cy)`` of radius ``r``, px."""
-    return round(cx + 0.8 * r + 4), round(cy - 0.8 * r - 4), max(6, round(0.45 * r))
+    gap = _gap(r)
+    return round(cx + 0.8 * r + gap), round(cy - 0.8 * r - gap), max(4, round(0.45 * r))
 
 
 def draw_waiting(surf: pygame.Surface, cx: int, cy: int, r: float) -> None:
     """An amber ring round the body and a pause badge at its top right."""
     import pygame
 
-    pygame.draw.circle(surf, WAITING, (cx, cy), round(r) + 4, 2)
+    pygame.draw.circle(surf, WAITING, (cx, cy), round(r + _gap(r)), 2)
     bx, by, size = waiting_badge(cx, cy, r)
     pygame.draw.circle(surf, WAITING, (bx, by), size)
-    bar_h = max(4, round(1.1 * size))
+    bar_h = max(3, round(1.1 * size))
     for dx in (-size // 3 - 1, size // 3):
         pygame.draw.rect(
             surf, (255, 255, 255), (bx + dx, by - bar_h // 2, max(2, size // 4), bar_h)
@@ -183,7 +189,7 @@ def draw_waiting(surf: pygame.Surface, cx: int, cy: int, r: float) -> None:
 
 def draw_lost_target(surf: pygame.Surface, cx: int, cy: int, r: float) -> None:
     """A dashed red ring round a target some robot has lost."""
-    ring = r + 7
+    ring = r + 2 * _gap(r)
     angles = np.linspace(0.0, 2 * math.pi, 40)
     pts = np.stack([cx + ring * np.cos(angles), cy + ring * np.sin(angles)], axis=1)
     dashed(surf, PALETTE["lost"], pts, dash=5, gap=4, width=2)
