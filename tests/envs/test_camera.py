@@ -187,3 +187,18 @@ def test_names_never_overlap_each_other_or_the_minimap_over_an_episode(scenario)
         named += len(boxes)
     env.close()
     assert named > 0
+
+
+def test_run_writes_a_video_with_the_chosen_camera(tmp_path, capsys):
+    pytest.importorskip("pygame")
+    iio = pytest.importorskip("imageio.v3")
+    from formation_env.cli import main
+
+    for camera in ("arena", "follow"):
+        path = tmp_path / f"{camera}.gif"
+        argv = ["run", "--max-cycles", "3", "--camera", camera, "--labels", "key"]
+        assert main([*argv, "--video", str(path)]) == 0
+        assert iio.imread(path, index=None).shape[0] == 4
+    capsys.readouterr()
+    arena, follow = (iio.imread(tmp_path / f"{c}.gif", index=0) for c in ("arena", "follow"))
+    assert not np.array_equal(arena, follow)
