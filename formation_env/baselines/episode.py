@@ -95,6 +95,7 @@ def run_episode(
     seed: int | None = None,
     video: str | Path | None = None,
     fps: int | None = None,
+    every: int = 1,
 ) -> EpisodeResult:
     """Run ``policy`` in ``env`` for one episode and score it.
 
@@ -106,6 +107,7 @@ def run_episode(
         video: Write the episode as a video here (``.mp4``, ``.gif``; needs the
             ``viz`` extra and an env made with ``render_mode="rgb_array"``).
         fps: Frames per second of the video (default: the env's ``render_fps``).
+        every: Keep one frame in ``every`` steps (and the last), for a shorter video.
 
     Raises:
         ScenarioError: ``video`` is given but the env does not render frames
@@ -122,7 +124,7 @@ def run_episode(
     recorder = EpisodeRecorder(env.options.dt, formation)
     frames: list[np.ndarray] = []
     if video is not None:
-        frames.append(env.render())
+        frames.append(_frame(env, policy))
     terminated = False
     while env.agents:
         actions = policy.act(observations)
@@ -130,8 +132,8 @@ def run_episode(
         observations, _, terminations, _, infos = env.step(actions)
         recorder.record(infos, speed)
         terminated = terminated or any(terminations.values())
-        if video is not None:
-            frames.append(env.render())
+        if video is not None and (recorder.steps % every == 0 or not env.agents):
+            frames.append(_frame(env, policy))
     stats = getattr(policy, "stats", None)
     if video is not None:
         write_video(video, frames, fps or env.metadata["render_fps"])
@@ -147,6 +149,16 @@ def run_episode(
         scenario=env.scenario.name,
         course=env.options.course.name,
     )
+
+
+def _frame(env: Any, policy: Policy) -> np.ndarray:
+    """``env``'s frame, showing who waits for a switch when ``policy`` runs the protocol."""
+    protocol = getattr(policy, "protocol", None)
+    if protocol is not None and hasattr(env, "annotate"):
+        waiting = [name for name, robot in protocol.robots.items() if robot.waiting]
+        env.annotate(waiting, protocol.stats.switches)
+    frame: np.ndarray = env.render()
+    return frame
 
 
 def write_video(path: str | Path, frames: Sequence[np.ndarray], fps: int) -> None:
@@ -165,8 +177,33 @@ def write_video(path: str | Path, frames: Sequence[np.ndarray], fps: int) -> Non
         raise ScenarioError("video", "needs imageio: pip install 'formation-env[viz]'") from exc
     with new_file(path, "video") as partial:
         if partial.suffix.lower() == ".gif":
-            imageio.mimsave(partial, list(frames), duration=1000.0 / fps, loop=0)
+            _write_gif(partial, frames, fps)
         else:
             with imageio.get_writer(partial, fps=fps, macro_block_size=16) as writer:
                 for frame in frames:
                     writer.append_data(frame)
+
+
+def _write_gif(path: Path, frames: Sequence[np.ndarray], fps: int) -> None:
+    """A looping GIF with one palette for every frame, taken from a sample of them.
+
+    The frames are flat drawings of few colours, so one shared 128-colour
+    palette without dithering keeps them sharp, the file small and the
+    writing fast (several times faster than a palette per frame).
+    """
+    from PIL import Image
+
+    if not frames:
+        raise ScenarioError("video", "no frames to write")
+    sample = np.concatenate(list(frames[:: max(1, len(frames) // 6)]), axis=0)
+    palette = Image.fromarray(sample).quantize(
+        colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
+    )
+    images = [
+        Image.fromarray(np.asarray(f)).quantize(palette=palette, dither=Image.Dither.NONE)
+        for f in frames
+    ]
+    duration = round(1000.0 / fps)
+    images[0].save(
+        path, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0
+    )
