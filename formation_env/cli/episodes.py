@@ -52,12 +52,9 @@ def _run(args: argparse.Namespace) -> int:
 
         if args.param:
             raise ScenarioError("--param", "sets scripted policies' gains, not a model's")
-        if view:
-            option = "--camera" if "render_camera" in view else "--labels"
-            raise ScenarioError(
-                option, "sets scripted policies' videos; a model's uses the default"
-            )
-        result = run_learned(args.policy, args.scenario, args.course, noise=args.noise, **common)
+        result = run_learned(
+            args.policy, args.scenario, args.course, noise=args.noise, **common, **view
+        )
     else:
         raise ScenarioError(
             "--policy",

@@ -39,6 +39,8 @@ def run_learned(
     big_loss: int | None = None,
     max_cycles: int = 1500,
     video: str | Path | None = None,
+    render_camera: str | None = None,
+    render_labels: str | None = None,
 ) -> EpisodeResult:
     """Run one episode of the trained ``model`` and score it.
 
@@ -56,6 +58,9 @@ def run_learned(
             training threshold, the first of several).
         max_cycles: Steps before the episode is truncated.
         video: Write a video of the episode here (``.mp4`` or ``.gif``).
+        render_camera: The video's camera, ``follow`` or ``arena`` (``None``: the env's default).
+        render_labels: Which robots the video names, ``all``, ``key`` or ``none``
+            (``None``: the env's default).
 
     Raises:
         ScenarioError: Not a model, another scenario than the model's, or a bad setting, named.
@@ -75,6 +80,11 @@ def run_learned(
     trained = config.env.get("big_loss", 11)
     threshold = big_loss if big_loss is not None else _first(trained)
     learned = load_policy(model)
+    view: dict[str, Any] = {
+        key: value
+        for key, value in (("render_camera", render_camera), ("render_labels", render_labels))
+        if value is not None
+    }
     process = Reassignment(
         config.scenario,
         course if course is not None else config.course,
@@ -84,6 +94,7 @@ def run_learned(
         render_mode="rgb_array" if video is not None else None,
         faults=tuple(f if isinstance(f, Fault) else Fault.from_spec(f) for f in faults),
         channel=ChannelConfig(latency=latency, loss=message_loss),
+        **view,
     )
     frames: list[np.ndarray] = []
     if video is not None:

@@ -83,6 +83,22 @@ def test_run_plays_records_and_scores_a_model(
     assert set(data["metrics"]) >= {"connected_pct", "switches"}
 
 
+def test_a_models_video_takes_the_camera_and_labels(
+    capsys: pytest.CaptureFixture[str], model: Path, tmp_path: Path
+) -> None:
+    pytest.importorskip("imageio")
+    argv = ["run", "--policy", str(model), "--max-cycles", "12", "--noise", "default"]
+    videos = {}
+    for view in (["--camera", "arena"], ["--camera", "follow"], ["--labels", "none"]):
+        video = tmp_path / f"{'-'.join(view)}.gif"
+        status, _, err = _cli(capsys, *argv, *view, "--video", str(video))
+        assert status == 0, err
+        videos[tuple(view)] = video.read_bytes()
+    assert len(set(videos.values())) == 3  # each option changes the frames
+    status, _, err = _cli(capsys, *argv, "--camera", "zoom")
+    assert status == 2 and err.count("\n") == 1 and "--camera" in err
+
+
 def test_run_refuses_another_scenario_than_the_models(
     capsys: pytest.CaptureFixture[str], model: Path
 ) -> None:
