@@ -142,13 +142,13 @@ def add_episode_commands(sub: Any) -> None:
     )
     run.add_argument(
         "--camera",
-        help="the video's view, for scripted policies: follow (the team, zoomed in, with a "
-        "mini-map; the default) or arena (the whole arena)",
+        help="the video's view: follow (the team, zoomed in, with a mini-map; the default) or "
+        "arena (the whole arena)",
     )
     run.add_argument(
         "--labels",
-        help="robots named in the video, for scripted policies: all (the default, where names "
-        "fit), key (the leader, lost and faulty robots) or none",
+        help="robots named in the video: all (the default, where names fit), key (the leader, "
+        "lost and faulty robots) or none",
     )
     run.add_argument(
         "--param",
