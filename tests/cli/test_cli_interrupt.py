@@ -29,9 +29,23 @@ def _start(argv: list[str], cwd: Path) -> subprocess.Popen[str]:
     )
 
 
+@pytest.fixture(scope="module")
+def compiled(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """Fill numba's disk cache first: a signal waits for a kernel's compilation to end.
+
+    Compiling the kernels takes about 30 s of one core in a fresh checkout
+    (more on a loaded machine), and Python handles SIGINT only between
+    bytecodes, so without this the test would time the compiler.
+    """
+    cwd = tmp_path_factory.mktemp("warm")
+    for scenario in ("aibo-diamond", "stairs-9-mixed"):
+        warm = _start(["run", "--scenario", scenario, "--max-cycles", "5"], cwd)
+        assert warm.wait(timeout=600) == 0, warm.communicate()
+
+
 @pytest.mark.parametrize(("command", "workers"), [("evaluate", 1), ("evaluate", 2), ("compare", 2)])
 def test_ctrl_c_stops_with_130_one_line_and_nothing_written(
-    tmp_path: Path, command: str, workers: int
+    tmp_path: Path, command: str, workers: int, compiled: None
 ) -> None:
     process = _start([*LONG[command], "--workers", str(workers), "--out", "res/x"], tmp_path)
     time.sleep(6)  # past start-up, into the trials
