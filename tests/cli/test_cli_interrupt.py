@@ -26,26 +26,24 @@ def _start(argv: list[str], cwd: Path) -> subprocess.Popen[str]:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=_as_from_a_terminal,
     )
 
 
-@pytest.fixture(scope="module")
-def compiled(tmp_path_factory: pytest.TempPathFactory) -> None:
-    """Fill numba's disk cache first: a signal waits for a kernel's compilation to end.
+def _as_from_a_terminal() -> None:
+    """Give the command the SIGINT a terminal's command gets (the default action).
 
-    Compiling the kernels takes about 30 s of one core in a fresh checkout
-    (more on a loaded machine), and Python handles SIGINT only between
-    bytecodes, so without this the test would time the compiler.
+    A shell starts its background commands with SIGINT ignored when job
+    control is off, a child inherits that, and Python then leaves it ignored:
+    pytest run that way would otherwise test a command that cannot be
+    interrupted at all.
     """
-    cwd = tmp_path_factory.mktemp("warm")
-    for scenario in ("aibo-diamond", "stairs-9-mixed"):
-        warm = _start(["run", "--scenario", scenario, "--max-cycles", "5"], cwd)
-        assert warm.wait(timeout=600) == 0, warm.communicate()
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 @pytest.mark.parametrize(("command", "workers"), [("evaluate", 1), ("evaluate", 2), ("compare", 2)])
 def test_ctrl_c_stops_with_130_one_line_and_nothing_written(
-    tmp_path: Path, command: str, workers: int, compiled: None
+    tmp_path: Path, command: str, workers: int
 ) -> None:
     process = _start([*LONG[command], "--workers", str(workers), "--out", "res/x"], tmp_path)
     time.sleep(6)  # past start-up, into the trials
