@@ -43,3 +43,18 @@ def test_outside_the_block_nothing_is_kept(monkeypatch):
     sys.unraisablehook(_Unraisable(KeyboardInterrupt))
     raise_if_interrupted()
     assert len(seen) == 1
+
+
+def test_the_parallel_wait_raises_a_swallowed_interrupt_while_a_result_is_due():
+    from concurrent.futures import Future
+
+    from formation_env.evaluation.workers import _in_order
+
+    done, pending = Future(), Future()
+    done.set_result("first")
+    rows = _in_order([done, pending])
+    with kept_interrupts():
+        assert next(rows) == "first"
+        sys.unraisablehook(_Unraisable(KeyboardInterrupt))
+        with pytest.raises(KeyboardInterrupt):
+            next(rows)  # the second result never comes: the wait checks in slices

@@ -43,6 +43,7 @@ from formation_env.core.teams import TeamBatch
 from formation_env.envs import layout
 from formation_env.envs.options import resolve_options
 from formation_env.errors import ScenarioError
+from formation_env.interrupts import raise_if_interrupted
 from formation_env.kernels.measures import add_leader_measures
 from formation_env.world.config import ChannelConfig, Fault
 
@@ -190,6 +191,7 @@ def run_scripted_batch(
     running = np.ones(core.num_teams, dtype=np.bool_)
     finished = np.zeros(core.num_teams, dtype=np.bool_)
     while running.any():
+        raise_if_interrupted()  # a Ctrl-C that pymunk's callbacks swallowed: stop here
         teams.step(running)
         recorder.record(running)
         done = core.finished & running

@@ -13,7 +13,8 @@ import importlib
 import multiprocessing
 import signal
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
 from typing import Any
 
 from formation_env.errors import ScenarioError
@@ -72,7 +73,8 @@ def map_rows(
             initializer=_ignore_interrupts,
         )
         try:
-            rows = list(_progress(pool.map(function, items), len(items), progress, unit))
+            futures = [pool.submit(function, item) for item in items]
+            rows = list(_progress(_in_order(futures), len(items), progress, unit))
         except BaseException:
             _stop(pool, others)
             raise
@@ -85,6 +87,22 @@ def _serial(function: Callable[[Any], Any], items: list[Any]) -> Iterator[Any]:
     for item in items:
         yield function(item)
         raise_if_interrupted()
+
+
+def _in_order(futures: list[Future[Any]]) -> Iterator[Any]:
+    """The results of ``futures`` in order, raising a swallowed Ctrl-C while waiting.
+
+    The parent waits in short slices: a Ctrl-C that a C callback of this
+    process swallowed (pymunk frees its bodies from cffi's garbage-collection
+    hooks) is raised within half a second instead of after the last item.
+    """
+    for future in futures:
+        while True:
+            try:
+                yield future.result(timeout=0.5)
+                break
+            except FutureTimeout:
+                raise_if_interrupted()
 
 
 def _ignore_interrupts() -> None:

@@ -13,6 +13,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from formation_env.interrupts import raise_if_interrupted
+
 if TYPE_CHECKING:
     from formation_env.wrappers.reassignment import Reassignment
 
@@ -31,6 +33,7 @@ def play(process: Reassignment, choose: Callable[[Reassignment], int], seed: int
     """
     total = process.reset(seed)
     while not process.done:
+        raise_if_interrupted()  # a Ctrl-C that pymunk's callbacks swallowed: stop here
         process.apply(choose(process))
         total += process.advance()
     return total
