@@ -36,10 +36,8 @@ def _train(args: argparse.Namespace) -> int:
     if args.big_loss is not None:
         thresholds = whole_numbers(args.big_loss, "--big-loss")
         given["big_loss"] = thresholds[0] if len(thresholds) == 1 else thresholds
-    # without a task, the training defaults; with one, the task's own unless given
-    defaults = {} if args.task else {"big_loss": 4, "noise": "blob-bursts", "max_cycles": 3000}
+    # what is not given, train() fills in: DEFAULT_ENV, or a task's own settings
     env = {
-        **defaults,
         **{key: value for key, value in given.items() if value is not None},
         "decision_interval": args.decision_interval,
     }

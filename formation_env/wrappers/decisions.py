@@ -215,9 +215,9 @@ class DecisionPoints:
             self.pending.popleft()
             self.decisions += 1
         edge = self.decode(slot, v)
-        if edge is None or self.env.assignment[self.names[v]] == edge:
-            return False
         old = self.env.assignment[self.names[v]]
+        if edge is None or old == edge:
+            return False
         if old is not None:
             self.history.leave(v, self.names.index(old[0]), self.steps)
         self.env.set_target(self.names[v], edge[0], edge[1])
